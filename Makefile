@@ -1,0 +1,86 @@
+# lfdbook: every target sets up .venv from environment.lock when it is missing or stale.
+#
+#   make book        execute changed notebooks (PROFILE=quick) and build book/_build/html
+#   make test        unit tests + every notebook under papermill (smoke) + the rendered book
+#   make lab         JupyterLab; the .py notebook sources open as notebooks
+#   make reproduce   every notebook with PROFILE=full (writes results/*.json)
+#   make lint        ruff over lfdbook, tests, notebooks, benchmarks
+#   make lock        re-resolve environment.lock from pyproject.toml (pip-compile)
+#   make clean       remove build products (keeps .venv and caches); make distclean: all
+
+SHELL := /bin/bash
+.DEFAULT_GOAL := help
+
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.lfdbook-installed
+PROFILE ?= quick
+PYTEST_ARGS ?=
+
+# MathJax for offline math, from the npm registry at setup time (pinned and checked).
+MATHJAX_VERSION := 3.2.2
+MATHJAX_SHA256 := 1b9c0a1c44df864e915690558e72adb9cc5203360daefd385084ced3b6c64c09
+MATHJAX := .cache/mathjax/es5/tex-chtml.js
+
+# Headless defaults for everything started from here (the package sets them too).
+export MUJOCO_GL ?= egl
+export PYOPENGL_PLATFORM ?= egl
+export TQDM_MININTERVAL ?= 5
+
+.PHONY: help setup book test lab reproduce lint lock clean distclean mathjax
+
+help:
+	@sed -n '2,10p' Makefile | sed 's/^# \{0,1\}//'
+
+$(STAMP): environment.lock pyproject.toml
+	@echo "[make] setting up $(VENV) from environment.lock"
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check -r environment.lock
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
+	$(PY) -m pip check
+	@touch $(STAMP)
+
+setup: $(STAMP) $(MATHJAX)
+
+$(MATHJAX):
+	@echo "[make] fetching mathjax@$(MATHJAX_VERSION) from the npm registry"
+	@mkdir -p .cache/mathjax-dl
+	cd .cache/mathjax-dl && npm pack --silent mathjax@$(MATHJAX_VERSION) >/dev/null
+	echo "$(MATHJAX_SHA256)  .cache/mathjax-dl/mathjax-$(MATHJAX_VERSION).tgz" | sha256sum -c --quiet
+	rm -rf .cache/mathjax && mkdir -p .cache/mathjax
+	tar -xzf .cache/mathjax-dl/mathjax-$(MATHJAX_VERSION).tgz -C .cache/mathjax \
+	    --strip-components=1 package/es5 package/LICENSE
+	@test -f $(MATHJAX)
+
+mathjax: $(MATHJAX)
+
+book: setup
+	$(PY) -m lfdbook.harness book --profile $(PROFILE) --out book
+
+test: setup
+	scripts/offline $(PY) -m pytest $(PYTEST_ARGS)
+
+lab: setup
+	JUPYTERLAB_SETTINGS_DIR=$(CURDIR)/.jupyter/lab/user-settings \
+	MPLBACKEND=module://matplotlib_inline.backend_inline \
+	$(VENV)/bin/jupyter lab --notebook-dir=$(CURDIR)
+
+reproduce: setup
+	$(PY) -m lfdbook.harness execute --profile full
+
+lint: setup
+	$(VENV)/bin/ruff check lfdbook tests notebooks benchmarks
+
+# Re-resolve the lock from pyproject.toml.  Keeps current pins that still satisfy the ranges;
+# `make lock UPGRADE=1` moves every package to the newest allowed release.
+lock: $(STAMP)
+	$(VENV)/bin/pip-compile --quiet --allow-unsafe --strip-extras --extra book --extra dev \
+	    --no-emit-index-url --no-emit-find-links $(if $(UPGRADE),--upgrade) \
+	    --output-file environment.lock pyproject.toml
+
+clean:
+	rm -rf build book/_build .pytest_cache .ruff_cache
+
+distclean: clean
+	rm -rf $(VENV) .cache

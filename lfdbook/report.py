@@ -1,0 +1,148 @@
+"""The reproduction report: every thesis target beside our number, generated from ``results/``.
+
+``python -m lfdbook.report [results_dir]`` prints the Markdown page the book includes.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from lfdbook.results import ExperimentResult, ResultRow
+from lfdbook.targets import TARGETS, Target
+
+NOT_YET = "not yet reproduced"
+MATCHES = "matches"
+DIFFERS = "differs"
+CLAIM_HOLDS = "claim holds"
+CLAIM_FAILS = "claim not reproduced"
+
+
+@dataclass(frozen=True)
+class ReportRow:
+    target: Target
+    ours: ResultRow | None
+    profile: str | None
+    status: str
+
+    @property
+    def difference(self) -> float | None:
+        if self.ours is None or self.target.is_claim:
+            return None
+        return self.ours.mean - float(self.target.thesis)
+
+
+def status_of(target: Target, ours: ResultRow | None) -> str:
+    """Compare one result row with its target (see :class:`lfdbook.targets.Target`)."""
+    if ours is None:
+        return NOT_YET
+    if target.is_claim:
+        return CLAIM_HOLDS if ours.mean >= 0.5 else CLAIM_FAILS
+    thesis = float(target.thesis)
+    tol = max(target.rel_tol * abs(thesis), target.abs_tol)
+    return MATCHES if abs(ours.mean - thesis) <= tol else DIFFERS
+
+
+def load_results(results_dir: str | Path) -> dict[str, ExperimentResult]:
+    """Every ``results/*.json`` keyed by experiment; a malformed file raises with its name."""
+    out = {}
+    for path in sorted(Path(results_dir).glob("*.json")):
+        result = ExperimentResult.load(path)
+        if result.experiment != path.stem:
+            raise ValueError(f"{path}: experiment {result.experiment!r} does not match file name")
+        out[result.experiment] = result
+    return out
+
+
+def compare(results: dict[str, ExperimentResult], targets=TARGETS) -> list[ReportRow]:
+    """One :class:`ReportRow` per target, in the order of ``targets``."""
+    rows = []
+    for target in targets:
+        result = results.get(target.experiment)
+        ours = None
+        if result is not None:
+            ours = next((r for r in result.rows
+                         if (r.method, r.dataset, r.metric) == target.key), None)
+        rows.append(ReportRow(target, ours, result.profile if result else None,
+                              status_of(target, ours)))
+    return rows
+
+
+def _fmt(value: float | None, std: float | None = None) -> str:
+    if value is None:
+        return "–"
+    text = f"{value:.3g}" if abs(value) < 1000 else f"{value:.0f}"
+    return text + (f" ± {std:.2g}" if std else "")
+
+
+def render_markdown(results: dict[str, ExperimentResult], targets=TARGETS) -> str:
+    """The report page (MyST Markdown)."""
+    rows = compare(results, targets)
+    n_done = sum(r.status != NOT_YET for r in rows)
+    lines = [
+        "# Reproduction report",
+        "",
+        "Every number and claim of the thesis that this book sets out to reproduce, beside ours.",
+        "The page is generated from `results/*.json` by `lfdbook.report` each time the book is",
+        "built; a result file is written only by the notebook code that measured it (`full`",
+        "profile unless the *profile* column says otherwise).",
+        "",
+        f"**{n_done} of {len(rows)} targets have a result so far.**",
+        "",
+        "*Status*: **matches** when |ours − thesis| ≤ max(25 % of the thesis value, a small",
+        "absolute tolerance for values near zero or counts); **differs** otherwise; claims are",
+        "marked by whether our run supports them. A difference is not automatically a failure:",
+        "the thesis' metrics are not always what their labels say (each chapter explains), and",
+        "the chapter notebooks compare the *pattern* across methods as well.",
+        "",
+    ]
+    by_exp: dict[str, list[ReportRow]] = {}
+    for row in rows:
+        by_exp.setdefault(row.target.experiment, []).append(row)
+    for experiment, group in by_exp.items():
+        source = group[0].target.source
+        result = results.get(experiment)
+        lines += [f"## {source} (`{experiment}`)", ""]
+        if result is not None:
+            lines += [
+                f"Profile `{result.profile}`, seeds {result.seeds}, wall time "
+                f"{result.wall_time_s:.0f} s, produced by `{result.command}` on "
+                f"{result.created}.", "",
+            ]
+        lines += [
+            "| method | dataset | metric | thesis | ours | difference | status |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for r in group:
+            t = r.target
+            thesis = t.thesis if t.is_claim else _fmt(float(t.thesis), t.thesis_std)
+            ours = "–" if r.ours is None else (
+                ("yes" if r.ours.mean >= 0.5 else "no") if t.is_claim
+                else _fmt(r.ours.mean, r.ours.std) + f" (n={r.ours.n})")
+            diff = "–" if r.difference is None else f"{r.difference:+.3g}"
+            lines.append(f"| {t.method} | {t.dataset} | `{t.metric}` | {thesis} | {ours} | "
+                         f"{diff} | {r.status} |")
+        lines.append("")
+    extra = sorted(set(results) - {t.experiment for t in targets})
+    if extra:
+        lines += ["## Further results (no thesis target)", ""]
+        for name in extra:
+            res = results[name]
+            lines += [f"### `{name}`", "", "| method | dataset | metric | ours |",
+                      "|---|---|---|---|"]
+            lines += [f"| {r.method} | {r.dataset} | `{r.metric}` | {_fmt(r.mean, r.std)} |"
+                      for r in res.rows]
+            lines.append("")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    results_dir = Path(argv[0]) if argv else Path(__file__).resolve().parent.parent / "results"
+    print(render_markdown(load_results(results_dir)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

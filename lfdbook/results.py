@@ -1,0 +1,153 @@
+"""The results schema: what every experiment writes to ``results/<experiment>.json``.
+
+One file per thesis table or figure, written by the code that produced the numbers::
+
+    {
+      "schema": "lfdbook.results/1",
+      "experiment": "table_4_1",            # the key the report matches targets on
+      "profile": "full",                    # smoke | quick | full
+      "seeds": [0, 1, 2],
+      "rows": [                             # one row per (method, dataset, metric)
+        {"method": "CNEP", "dataset": "bimodal", "metric": "nearest_demo_mad",
+         "mean": 0.013, "std": 0.004, "n": 3}
+      ],
+      "versions": {"python": "3.11.7", "torch": "2.13.0+cpu", ...},
+      "wall_time_s": 812.4,
+      "command": "make reproduce NOTEBOOKS=04b_cnep_benchmarks",
+      "created": "2026-12-13T21:40:00+00:00"
+    }
+
+``mean``/``std`` are over the ``n`` independent repetitions (usually training seeds); a
+qualitative thesis claim is stored as ``metric="claim"`` with ``mean`` 1.0 (holds) or 0.0.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import platform
+from dataclasses import asdict, dataclass, field
+from datetime import UTC, datetime
+from importlib import metadata
+from pathlib import Path
+
+from lfdbook.profiles import get_profile
+from lfdbook.seeding import check_seed
+
+SCHEMA = "lfdbook.results/1"
+
+#: Packages whose versions every result records (those installed).
+TRACKED_PACKAGES = (
+    "numpy", "scipy", "torch", "mujoco", "gymnasium", "gymnasium-robotics",
+    "movement-primitives", "gmr", "lfdbook",
+)
+
+
+@dataclass(frozen=True)
+class ResultRow:
+    """One measured number: ``mean`` ± ``std`` over ``n`` repetitions."""
+
+    method: str
+    dataset: str
+    metric: str
+    mean: float
+    std: float = 0.0
+    n: int = 1
+
+    def __post_init__(self):
+        for name in ("method", "dataset", "metric"):
+            value = getattr(self, name)
+            if not isinstance(value, str) or not value:
+                raise TypeError(f"ResultRow.{name} must be a non-empty string, got {value!r}")
+        for name in ("mean", "std"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise TypeError(f"ResultRow.{name} must be a number, got {value!r}")
+            if not math.isfinite(value):
+                raise ValueError(f"ResultRow.{name} must be finite, got {value!r} "
+                                 f"({self.method}/{self.dataset}/{self.metric})")
+        if self.std < 0:
+            raise ValueError(f"ResultRow.std must be >= 0, got {self.std}")
+        if isinstance(self.n, bool) or not isinstance(self.n, int) or self.n < 1:
+            raise ValueError(f"ResultRow.n must be a positive integer, got {self.n!r}")
+
+
+@dataclass
+class ExperimentResult:
+    """All rows of one experiment plus how they were produced."""
+
+    experiment: str
+    profile: str
+    seeds: list[int]
+    rows: list[ResultRow]
+    wall_time_s: float
+    command: str
+    versions: dict[str, str] = field(default_factory=lambda: package_versions())
+    created: str = field(default_factory=lambda: datetime.now(UTC).isoformat(timespec="seconds"))
+    schema: str = SCHEMA
+
+    def __post_init__(self):
+        if not isinstance(self.experiment, str) or not self.experiment.isidentifier():
+            raise ValueError(
+                f"experiment must be an identifier such as 'table_4_1', got {self.experiment!r}"
+            )
+        get_profile(self.profile)
+        if not isinstance(self.seeds, list | tuple) or not self.seeds:
+            raise ValueError("seeds must be a non-empty list of integers")
+        self.seeds = [check_seed(s) for s in self.seeds]
+        self.rows = [r if isinstance(r, ResultRow) else ResultRow(**r) for r in self.rows]
+        if not self.rows:
+            raise ValueError(f"{self.experiment}: an experiment result needs at least one row")
+        keys = [(r.method, r.dataset, r.metric) for r in self.rows]
+        dupes = {k for k in keys if keys.count(k) > 1}
+        if dupes:
+            raise ValueError(f"{self.experiment}: duplicate rows for {sorted(dupes)}")
+        if not math.isfinite(self.wall_time_s) or self.wall_time_s < 0:
+            raise ValueError(f"wall_time_s must be a non-negative number, got {self.wall_time_s}")
+        if not isinstance(self.command, str) or not self.command:
+            raise ValueError("command must say how the result was produced")
+        if self.schema != SCHEMA:
+            raise ValueError(f"unsupported results schema {self.schema!r}, expected {SCHEMA!r}")
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        return {"schema": d.pop("schema"), **d}
+
+    def save(self, directory: str | Path) -> Path:
+        """Write ``<directory>/<experiment>.json`` and return its path."""
+        path = Path(directory) / f"{self.experiment}.json"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(self.to_dict(), indent=2) + "\n")
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> ExperimentResult:
+        """Read and validate a results file; errors name the file and the problem."""
+        path = Path(path)
+        try:
+            data = json.loads(path.read_text())
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{path}: not valid JSON ({exc})") from None
+        if not isinstance(data, dict):
+            raise ValueError(f"{path}: expected a JSON object at the top level")
+        expected = {f for f in cls.__dataclass_fields__}
+        missing, unknown = expected - data.keys(), data.keys() - expected
+        if missing or unknown:
+            raise ValueError(
+                f"{path}: fields missing {sorted(missing)} / unknown {sorted(unknown)}"
+            )
+        try:
+            return cls(**data)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{path}: {exc}") from None
+
+
+def package_versions(packages=TRACKED_PACKAGES) -> dict[str, str]:
+    """Python and installed package versions, for the record."""
+    versions = {"python": platform.python_version()}
+    for name in packages:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            continue
+    return versions

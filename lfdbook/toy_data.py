@@ -1,0 +1,54 @@
+"""Seeded 1-D demonstration generators for the tour (Chapter 0).
+
+Arrays follow the house convention: times ``t`` of shape ``(n_steps,)`` in [0, 1] and
+demonstrations ``Y`` of shape ``(n_demos, n_steps, d_y)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def _check_count(name: str, value: object, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise TypeError(f"{name} must be an integer, got {value!r}")
+    if value < minimum:
+        raise ValueError(f"{name} must be at least {minimum}, got {value}")
+    return int(value)
+
+
+def lift_demonstrations(n_demos: int, n_steps: int, rng: np.random.Generator,
+                        noise_std: float = 0.002):
+    """Heights of a gripper that lifts over something on its way: one smooth bump per demo.
+
+    Demonstration ``i`` is
+
+    .. math::
+
+        y_i(t) = h^0_i + (h^1_i - h^0_i)\\,t + A_i \\sin(\\pi t)
+                 + \\sigma\\,\\varepsilon_{i,t}
+
+    with start height :math:`h^0_i \\sim U(0.33, 0.37)`, end height
+    :math:`h^1_i \\sim U(0.38, 0.42)`, bump amplitude :math:`A_i \\sim U(0.10, 0.25)` (metres) and
+    white noise :math:`\\varepsilon \\sim N(0, 1)` scaled by ``noise_std``.
+
+    Returns
+    -------
+    t : ndarray (n_steps,)
+        Times in [0, 1].
+    Y : ndarray (n_demos, n_steps, 1)
+        Heights in metres.
+    """
+    n_demos = _check_count("n_demos", n_demos, 1)
+    n_steps = _check_count("n_steps", n_steps, 2)
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+    if not np.isfinite(noise_std) or noise_std < 0:
+        raise ValueError(f"noise_std must be a non-negative number, got {noise_std!r}")
+    t = np.linspace(0.0, 1.0, n_steps)
+    h0 = rng.uniform(0.33, 0.37, size=(n_demos, 1))
+    h1 = rng.uniform(0.38, 0.42, size=(n_demos, 1))
+    amp = rng.uniform(0.10, 0.25, size=(n_demos, 1))
+    y = h0 + (h1 - h0) * t + amp * np.sin(np.pi * t)
+    y = y + noise_std * rng.standard_normal(y.shape)
+    return t, y[:, :, None]

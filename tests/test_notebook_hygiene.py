@@ -1,0 +1,110 @@
+"""House rules for notebook sources, and the checks that enforce them."""
+
+import json
+
+import nbformat
+import pytest
+
+from lfdbook import harness
+
+NOTEBOOKS = harness.discover_notebooks()
+
+
+@pytest.mark.parametrize("source", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
+def test_notebook_source_follows_the_house_rules(source):
+    assert harness.check_notebook_source(harness.read_source(source), source.name) == []
+
+
+def test_no_committed_notebook_has_outputs():
+    offenders = [str(p) for p in harness.tracked_ipynb_files()
+                 if harness.notebook_has_outputs(json.loads(p.read_text()))]
+    assert offenders == [], f"commit jupytext sources, not executed notebooks: {offenders}"
+
+
+def _nb(parameters: str | None, kernelspec=True):
+    nb = nbformat.v4.new_notebook()
+    if kernelspec:
+        nb.metadata["kernelspec"] = {"name": "python3", "language": "python",
+                                     "display_name": "Python 3"}
+    nb.cells.append(nbformat.v4.new_markdown_cell("# title"))
+    if parameters is not None:
+        cell = nbformat.v4.new_code_cell(parameters)
+        cell.metadata["tags"] = ["parameters"]
+        nb.cells.append(cell)
+    nb.cells.append(nbformat.v4.new_code_cell("print(PROFILE)"))
+    return nb
+
+
+@pytest.mark.parametrize("params,kernelspec,expected", [
+    ('PROFILE = "quick"\nSEED = 0', True, []),
+    (None, True, ["no code cell tagged 'parameters'"]),
+    ("SEED = 0", True, ["does not set PROFILE"]),
+    ('PROFILE = "smoke"\nSEED = 0', True, ["default PROFILE is 'smoke', expected 'quick'"]),
+    ('PROFILE = "quick"', True, ["does not set SEED"]),
+    ('PROFILE = "quick"\nSEED = 0.5', True, ["SEED must be an integer"]),
+    ('PROFILE = "quick"\nSEED = 0', False, ["no kernelspec"]),
+    ("PROFILE = (", True, ["does not parse"]),
+])
+def test_parameters_checks_catch_each_problem(params, kernelspec, expected):
+    problems = harness.check_notebook_source(_nb(params, kernelspec), "x.py")
+    assert len(problems) == len(expected)
+    for problem, text in zip(problems, expected, strict=True):
+        assert problem.startswith("x.py: ") and text in problem
+
+
+def test_outputs_check_detects_outputs_and_execution_counts():
+    nb = _nb('PROFILE = "quick"\nSEED = 0')
+    clean = json.loads(nbformat.writes(nb))
+    assert not harness.notebook_has_outputs(clean)
+    nb.cells[-1].outputs = [nbformat.v4.new_output("stream", text="quick\n")]
+    assert harness.notebook_has_outputs(json.loads(nbformat.writes(nb)))
+    nb.cells[-1].outputs = []
+    nb.cells[-1].execution_count = 3
+    assert harness.notebook_has_outputs(json.loads(nbformat.writes(nb)))
+
+
+def test_tracked_ipynb_files_sees_a_new_untracked_notebook(tmp_path):
+    import subprocess
+
+    subprocess.run(["git", "init", "-q", str(tmp_path)], check=True)
+    (tmp_path / "a.ipynb").write_text("{}")
+    (tmp_path / "build").mkdir()
+    (tmp_path / ".gitignore").write_text("build/\n")
+    (tmp_path / "build" / "b.ipynb").write_text("{}")
+    found = harness.tracked_ipynb_files(tmp_path)
+    assert [p.name for p in found] == ["a.ipynb"]
+
+
+def test_execution_error_names_notebook_and_cell(tmp_path, monkeypatch):
+    src = tmp_path / "broken.py"
+    src.write_text(
+        "# ---\n# jupyter:\n#   kernelspec:\n#     display_name: Python 3\n"
+        "#     language: python\n#     name: python3\n# ---\n\n"
+        '# %% tags=["parameters"]\nPROFILE = "quick"\nSEED = 0\n\n'
+        "# %%\nx = 1\n\n# %%\nraise ValueError('deliberate failure')\n"
+    )
+    monkeypatch.setattr(harness, "PACKAGE_DIR", tmp_path)  # keep the fingerprint cheap
+    with pytest.raises(harness.NotebookExecutionError) as info:
+        harness.execute_notebook(src, "smoke", build_dir=tmp_path / "build")
+    msg = str(info.value)
+    assert "broken.py" in msg and "PROFILE=smoke" in msg
+    assert "raise ValueError" in msg and "ValueError: deliberate failure" in msg
+    assert "cell 3" in msg  # markdown-free source: header, parameters, injected, x=1, raise
+
+
+def test_unchanged_notebooks_are_not_re_executed(tmp_path, monkeypatch):
+    src = tmp_path / "tiny.py"
+    src.write_text(
+        "# ---\n# jupyter:\n#   kernelspec:\n#     display_name: Python 3\n"
+        "#     language: python\n#     name: python3\n# ---\n\n"
+        '# %% tags=["parameters"]\nPROFILE = "quick"\nSEED = 0\n\n# %%\nprint(PROFILE)\n'
+    )
+    monkeypatch.setattr(harness, "PACKAGE_DIR", tmp_path)
+    first = harness.execute_notebook(src, "smoke", build_dir=tmp_path / "b")
+    second = harness.execute_notebook(src, "smoke", build_dir=tmp_path / "b")
+    src.write_text(src.read_text() + "\n# %%\nprint('changed')\n")
+    third = harness.execute_notebook(src, "smoke", build_dir=tmp_path / "b")
+    assert (first.executed, second.executed, third.executed) == (True, False, True)
+    assert first.output == tmp_path / "b" / "executed" / "smoke" / "tiny.ipynb"
+    meta = nbformat.read(str(third.output), as_version=4).metadata["lfdbook"]
+    assert meta["profile"] == "smoke" and meta["wall_time_s"] > 0

@@ -1,0 +1,100 @@
+"""The book built from the smoke-executed notebooks, and what a browser shows of it.
+
+The book is built once per session into ``build/site/smoke/_build/html`` (notebooks that
+``test_notebooks.py`` already executed are reused).  The browser test drives headless Chromium
+through Playwright; it skips, saying why, where either is missing.  ``.ci/run`` installs
+Chromium, so CI always runs it.
+"""
+
+import os
+import re
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lfdbook import harness
+
+SCREENSHOTS = harness.BUILD_DIR / "screenshots"
+
+
+@pytest.fixture(scope="session")
+def smoke_book() -> Path:
+    index = harness.build_book("smoke")
+    return index.parent
+
+
+def test_book_has_index_tour_and_report(smoke_book):
+    assert (smoke_book / "index.html").exists()
+    tour = (smoke_book / "executed" / "00_tour.html").read_text()
+    # executed outputs are on the page: printed text, figures and the 3-D scene
+    assert "tracking error: rms" in tour
+    assert len(re.findall(r'<img[^>]+src="[^"]*\.png"', tour)) >= 4
+    assert tour.count('class="lfdbook-meshcat"') == 1
+    report = (smoke_book / "report.html").read_text()
+    assert "not yet reproduced" in report and "Table 4.1" in report
+
+
+def test_pages_load_nothing_from_the_network(smoke_book):
+    for page in ("intro.html", "executed/00_tour.html", "report.html"):
+        text = (smoke_book / page).read_text()
+        remote = re.findall(r'<(?:script|link|img|iframe)[^>]+(?:src|href)="(https?:)?//[^"]+"',
+                            text)
+        assert remote == [], f"{page} loads {remote}"
+    # pages with math load the local MathJax copy (Sphinx adds it only where there is math)
+    tour = (smoke_book / "executed" / "00_tour.html").read_text()
+    assert 'src="../_static/mathjax/tex-chtml.js' in tour
+    assert (smoke_book / "_static" / "mathjax" / "tex-chtml.js").exists()
+
+
+def _chromium() -> str | None:
+    return os.environ.get("LFDBOOK_CHROMIUM") or shutil.which("chromium") or shutil.which(
+        "chromium-browser")
+
+
+def _distinct_colours(img: np.ndarray) -> int:
+    q = (img[..., :3] // 8).astype(np.int32)  # 32 levels per channel
+    return len(np.unique(q[..., 0] * 1024 + q[..., 1] * 32 + q[..., 2]))
+
+
+@pytest.mark.browser
+def test_tour_page_and_its_3d_scene_render_in_chromium(smoke_book):
+    chromium = _chromium()
+    if chromium is None:
+        if os.environ.get("LFDBOOK_REQUIRE_BROWSER") == "1":
+            pytest.fail("LFDBOOK_REQUIRE_BROWSER=1 but Chromium is not installed")
+        pytest.skip("Chromium not found (apt-get install chromium; .ci/run does this)")
+    playwright = pytest.importorskip("playwright.sync_api", reason="playwright not installed")
+    from PIL import Image
+
+    SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+    url = (smoke_book / "executed" / "00_tour.html").as_uri()
+    with playwright.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=chromium, args=[
+            "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
+            "--enable-unsafe-swiftshader", "--disable-background-networking",
+            "--disable-component-update", "--no-first-run"])
+        page = browser.new_page(viewport={"width": 1280, "height": 900})
+        page.goto(url)
+        page.wait_for_load_state("load")
+        # MathJax (local copy) typesets the page's equations
+        page.wait_for_selector("mjx-container", timeout=20_000)
+        page.screenshot(path=str(SCREENSHOTS / "tour_top.png"))
+        frame_el = page.locator("iframe.lfdbook-meshcat")
+        frame_el.scroll_into_view_if_needed()
+        frame = frame_el.element_handle().content_frame()
+        frame.wait_for_function("window.lfdbookSceneReady === true", timeout=20_000)
+        page.wait_for_timeout(1500)  # let WebGL draw a few animation frames
+        frame_el.screenshot(path=str(SCREENSHOTS / "tour_scene.png"))
+        browser.close()
+
+    top = np.asarray(Image.open(SCREENSHOTS / "tour_top.png").convert("RGB"))
+    assert _distinct_colours(top) > 20, "the tour page looks blank"
+    scene = np.asarray(Image.open(SCREENSHOTS / "tour_scene.png").convert("RGB")).astype(int)
+    assert _distinct_colours(scene) > 150, "the 3-D scene looks blank"
+    r, g, b = scene[..., 0], scene[..., 1], scene[..., 2]
+    orange = (r > 180) & (g > 60) & (g < 170) & (b < 90)  # the fingertip sphere
+    green = (g > 110) & (r < 120) & (b < 120) & (g - r > 50)  # the mesh marker
+    assert orange.sum() > 30, f"fingertip not drawn ({orange.sum()} orange pixels)"
+    assert green.sum() > 5, f"mesh marker not drawn ({green.sum()} green pixels)"

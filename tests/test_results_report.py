@@ -1,0 +1,112 @@
+import json
+
+import pytest
+
+from lfdbook import report
+from lfdbook.results import SCHEMA, ExperimentResult, ResultRow
+from lfdbook.targets import TARGETS, Target
+
+
+def _result(**kw):
+    base = dict(experiment="table_4_1", profile="full", seeds=[0, 1, 2],
+                rows=[ResultRow("CNEP", "bimodal", "nearest_demo_mad", 0.014, 0.002, 3)],
+                wall_time_s=12.0, command="make reproduce")
+    base.update(kw)
+    return ExperimentResult(**base)
+
+
+def test_round_trip(tmp_path):
+    res = _result()
+    path = res.save(tmp_path)
+    assert path.name == "table_4_1.json"
+    data = json.loads(path.read_text())
+    assert data["schema"] == SCHEMA and set(data) == {
+        "schema", "experiment", "profile", "seeds", "rows", "versions", "wall_time_s",
+        "command", "created"}
+    assert "numpy" in data["versions"] and "python" in data["versions"]
+    back = ExperimentResult.load(path)
+    assert back.rows == res.rows and back.seeds == [0, 1, 2]
+
+
+@pytest.mark.parametrize("kw,match", [
+    (dict(profile="fast"), "unknown PROFILE"),
+    (dict(seeds=[]), "seeds"),
+    (dict(rows=[]), "at least one row"),
+    (dict(experiment="table 4.1"), "identifier"),
+    (dict(wall_time_s=float("nan")), "wall_time_s"),
+    (dict(rows=[ResultRow("a", "b", "c", 1.0)] * 2), "duplicate"),
+])
+def test_invalid_results_are_rejected(kw, match):
+    with pytest.raises(ValueError, match=match):
+        _result(**kw)
+
+
+def test_rows_reject_nan_and_negative_std():
+    with pytest.raises(ValueError, match="finite"):
+        ResultRow("CNEP", "bimodal", "mad", float("nan"))
+    with pytest.raises(ValueError, match="std"):
+        ResultRow("CNEP", "bimodal", "mad", 0.1, -1.0)
+    with pytest.raises(TypeError, match="method"):
+        ResultRow("", "bimodal", "mad", 0.1)
+
+
+def test_corrupt_files_name_themselves(tmp_path):
+    bad = tmp_path / "table_4_1.json"
+    bad.write_text("{not json")
+    with pytest.raises(ValueError, match="table_4_1.json: not valid JSON"):
+        report.load_results(tmp_path)
+    bad.write_text(json.dumps({"experiment": "table_4_1"}))
+    with pytest.raises(ValueError, match="fields missing"):
+        report.load_results(tmp_path)
+
+
+def test_file_name_must_match_experiment(tmp_path):
+    path = _result().save(tmp_path)
+    path.rename(tmp_path / "table_4_2.json")
+    with pytest.raises(ValueError, match="does not match file name"):
+        report.load_results(tmp_path)
+
+
+def test_status_rules():
+    t = Target("x", "T", "m", "d", "k", 0.100)
+    assert report.status_of(t, None) == report.NOT_YET
+    assert report.status_of(t, ResultRow("m", "d", "k", 0.124)) == report.MATCHES
+    assert report.status_of(t, ResultRow("m", "d", "k", 0.126)) == report.DIFFERS
+    small = Target("x", "T", "m", "d", "k", 0.004)  # near zero: the absolute tolerance applies
+    assert report.status_of(small, ResultRow("m", "d", "k", 0.008)) == report.MATCHES
+    claim = Target("x", "T", "m", "d", "claim", "A beats B")
+    assert report.status_of(claim, ResultRow("m", "d", "claim", 1.0)) == report.CLAIM_HOLDS
+    assert report.status_of(claim, ResultRow("m", "d", "claim", 0.0)) == report.CLAIM_FAILS
+
+
+def test_empty_results_list_every_target_as_not_yet_reproduced():
+    page = report.render_markdown({})
+    assert f"**0 of {len(TARGETS)} targets have a result so far.**" in page
+    assert page.count(report.NOT_YET) == len(TARGETS)
+    for source in ("Table 3.1", "Table 3.2", "Figure 3.9", "Table 4.1", "Table 4.2", "Table 4.3",
+                   "Table 5.1", "Figure 5.4", "Figure 3.15", "Figure 3.13"):
+        assert f"## {source}" in page
+
+
+def test_a_result_fills_its_row():
+    page = report.render_markdown({"table_4_1": _result()})
+    row = next(line for line in page.splitlines() if line.startswith("| CNEP | bimodal |"))
+    assert "0.013 ± 0.013" in row and "0.014 ± 0.002 (n=3)" in row
+    assert "+0.001" in row and report.MATCHES in row
+    assert "Profile `full`, seeds [0, 1, 2]" in page
+
+
+def test_targets_carry_the_thesis_numbers():
+    by_key = {(t.experiment, *t.key): t for t in TARGETS}
+    assert by_key[("table_4_1", "CNEP", "multimodal", "nearest_demo_mad")].thesis == 0.027
+    assert by_key[("table_4_1", "ProMP", "bimodal", "nearest_demo_mad")].thesis == 0.312
+    assert by_key[("table_5_1", "PEMP", "complex", "whole_trajectory_error")].thesis == 0.006
+    assert by_key[("table_3_1", "CNP-SCAND", "table_3_1_tests", "time_to_goal")].thesis == 69.86
+    assert by_key[("table_3_2", "CNP local (D=500)", "cluttered", "pzic")].thesis == 10
+    assert len(by_key) == len(TARGETS)  # keys are unique
+
+
+def test_committed_results_are_valid():
+    from lfdbook.harness import RESULTS_DIR
+
+    report.load_results(RESULTS_DIR)  # raises on any malformed file
