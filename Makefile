@@ -64,7 +64,7 @@ test: setup
 lab: setup
 	JUPYTERLAB_SETTINGS_DIR=$(CURDIR)/.jupyter/lab/user-settings \
 	MPLBACKEND=module://matplotlib_inline.backend_inline \
-	$(VENV)/bin/jupyter lab --notebook-dir=$(CURDIR)
+	$(VENV)/bin/jupyter lab --notebook-dir=$(CURDIR) $(if $(filter 0,$(shell id -u)),--allow-root) $(LAB_ARGS)
 
 reproduce: setup
 	$(PY) -m lfdbook.harness execute --profile full
