@@ -7,6 +7,11 @@ parts:
       - file: chapters/00_tour
         sections:
           - file: executed/00_tour
+  - caption: Foundations
+    chapters:
+      - file: chapters/02_cnp
+        sections:
+          - file: executed/02_cnp_from_scratch
   - caption: Results
     chapters:
       - file: report

@@ -52,3 +52,28 @@ def lift_demonstrations(n_demos: int, n_steps: int, rng: np.random.Generator,
     y = h0 + (h1 - h0) * t + amp * np.sin(np.pi * t)
     y = y + noise_std * rng.standard_normal(y.shape)
     return t, y[:, :, None]
+
+
+def sine_demonstrations(n_demos: int, n_steps: int, rng: np.random.Generator,
+                        noise_std: float = 0.01):
+    """One period of a sine with a random amplitude and phase per demonstration.
+
+    .. math:: y_i(t) = a_i \\sin(2\\pi t + \\varphi_i) + \\sigma\\,\\varepsilon_{i,t}
+
+    with :math:`a_i \\sim U(0.5, 1.5)`, :math:`\\varphi_i \\sim U(0, \\pi)` and white noise of
+    std ``noise_std``.  One observed point cannot tell amplitude from phase, two or three can:
+    the set shows how a CNP's uncertainty shrinks as its context grows (Chapter 2).
+
+    Returns ``t (n_steps,)`` and ``Y (n_demos, n_steps, 1)``.
+    """
+    n_demos = _check_count("n_demos", n_demos, 1)
+    n_steps = _check_count("n_steps", n_steps, 2)
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+    if not np.isfinite(noise_std) or noise_std < 0:
+        raise ValueError(f"noise_std must be a non-negative number, got {noise_std!r}")
+    t = np.linspace(0.0, 1.0, n_steps)
+    amp = rng.uniform(0.5, 1.5, size=(n_demos, 1))
+    phase = rng.uniform(0.0, np.pi, size=(n_demos, 1))
+    y = amp * np.sin(2 * np.pi * t + phase) + noise_std * rng.standard_normal((n_demos, n_steps))
+    return t, y[:, :, None]
