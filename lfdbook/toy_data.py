@@ -17,6 +17,16 @@ def _check_count(name: str, value: object, minimum: int) -> int:
     return int(value)
 
 
+def _check_generator_args(n_demos, n_steps, rng, noise_std) -> tuple[int, int]:
+    n_demos = _check_count("n_demos", n_demos, 1)
+    n_steps = _check_count("n_steps", n_steps, 2)
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+    if not np.isfinite(noise_std) or noise_std < 0:
+        raise ValueError(f"noise_std must be a non-negative number, got {noise_std!r}")
+    return n_demos, n_steps
+
+
 def lift_demonstrations(n_demos: int, n_steps: int, rng: np.random.Generator,
                         noise_std: float = 0.002):
     """Heights of a gripper that lifts over something on its way: one smooth bump per demo.
@@ -39,12 +49,7 @@ def lift_demonstrations(n_demos: int, n_steps: int, rng: np.random.Generator,
     Y : ndarray (n_demos, n_steps, 1)
         Heights in metres.
     """
-    n_demos = _check_count("n_demos", n_demos, 1)
-    n_steps = _check_count("n_steps", n_steps, 2)
-    if not isinstance(rng, np.random.Generator):
-        raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
-    if not np.isfinite(noise_std) or noise_std < 0:
-        raise ValueError(f"noise_std must be a non-negative number, got {noise_std!r}")
+    n_demos, n_steps = _check_generator_args(n_demos, n_steps, rng, noise_std)
     t = np.linspace(0.0, 1.0, n_steps)
     h0 = rng.uniform(0.33, 0.37, size=(n_demos, 1))
     h1 = rng.uniform(0.38, 0.42, size=(n_demos, 1))
@@ -66,12 +71,7 @@ def sine_demonstrations(n_demos: int, n_steps: int, rng: np.random.Generator,
 
     Returns ``t (n_steps,)`` and ``Y (n_demos, n_steps, 1)``.
     """
-    n_demos = _check_count("n_demos", n_demos, 1)
-    n_steps = _check_count("n_steps", n_steps, 2)
-    if not isinstance(rng, np.random.Generator):
-        raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
-    if not np.isfinite(noise_std) or noise_std < 0:
-        raise ValueError(f"noise_std must be a non-negative number, got {noise_std!r}")
+    n_demos, n_steps = _check_generator_args(n_demos, n_steps, rng, noise_std)
     t = np.linspace(0.0, 1.0, n_steps)
     amp = rng.uniform(0.5, 1.5, size=(n_demos, 1))
     phase = rng.uniform(0.0, np.pi, size=(n_demos, 1))
