@@ -39,7 +39,7 @@ class ContextTargetSampler:
     """Draws :class:`lfdbook.cnp.Batch` es from a :class:`Demonstrations` set (see module doc)."""
 
     def __init__(self, demos: Demonstrations, *, batch_size: int, n_max: int, m_max: int,
-                 shared_times: bool = False):
+                 shared_times: bool = False, sizes_per_batch: bool = False):
         if not isinstance(demos, Demonstrations):
             raise TypeError(f"demos must be a Demonstrations, got {type(demos).__name__}")
         self.batch_size = check_positive_int("batch_size", batch_size)
@@ -53,6 +53,7 @@ class ContextTargetSampler:
         self.context = None if demos.context is None else torch.from_numpy(demos.context).float()
         self.n_demos, self.n_steps = demos.n_demos, demos.n_steps
         self.shared_times = bool(shared_times)
+        self.sizes_per_batch = bool(sizes_per_batch) or self.shared_times
 
     def _gamma(self, traj, idx):
         if self.context is None:
@@ -64,12 +65,11 @@ class ContextTargetSampler:
     def sample(self, generator: torch.Generator) -> Batch:
         b, n_max, m_max = self.batch_size, self.n_max, self.m_max
         traj = torch.randint(self.n_demos, (b,), generator=generator)
-        rows_drawn = 1 if self.shared_times else b
-        perm = torch.rand(rows_drawn, self.n_steps, generator=generator).argsort(dim=1)
-        n = torch.randint(1, n_max + 1, (rows_drawn,), generator=generator)
-        m = torch.randint(1, m_max + 1, (rows_drawn,), generator=generator)
-        if self.shared_times:
-            perm, n, m = perm.expand(b, -1), n.expand(b), m.expand(b)
+        perm = torch.rand(1 if self.shared_times else b, self.n_steps,
+                          generator=generator).argsort(dim=1).expand(b, -1)
+        sizes = 1 if self.sizes_per_batch else b
+        n = torch.randint(1, n_max + 1, (sizes,), generator=generator).expand(b)
+        m = torch.randint(1, m_max + 1, (sizes,), generator=generator).expand(b)
         obs_idx, tgt_idx = perm[:, :n_max], perm[:, n_max:n_max + m_max]
         rows = traj[:, None]
         return Batch(
@@ -132,6 +132,7 @@ def fit(
     n_max: int = 10,
     m_max: int = 10,
     shared_times: bool = False,
+    sizes_per_batch: bool = False,
     lr: float = 3e-4,
     seed: int = 0,
     lr_schedule: Callable[[int, int], float] | None = None,
@@ -159,6 +160,9 @@ def fit(
         independent ones per sample.  The gate then has to separate trajectories by their
         values alone, but each batch shows far fewer distinct contexts: on the bimodal set it
         trained markedly slower, so it is off by default.
+    sizes_per_batch
+        Draw one ``n`` and one ``m`` per batch (times still per sample), as the thesis author's
+        sampler did, instead of one per sample.
     lr, lr_schedule
         Adam's learning rate and an optional factor ``f(i, n_iters)`` (e.g.
         :func:`cosine_schedule`); stateless, so resuming is exact.
@@ -181,7 +185,7 @@ def fit(
     val_every = check_positive_int("val_every", val_every)
     log_every = check_positive_int("log_every", log_every)
     sampler = ContextTargetSampler(train, batch_size=batch_size, n_max=n_max, m_max=m_max,
-                                   shared_times=shared_times)
+                                   shared_times=shared_times, sizes_per_batch=sizes_per_batch)
     if train.d_y != model.d_y or train.d_gamma != model.d_gamma:
         raise ValueError(f"the model expects d_y={model.d_y}, d_gamma={model.d_gamma}; the "
                          f"demonstrations have d_y={train.d_y}, d_gamma={train.d_gamma}")

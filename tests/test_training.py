@@ -169,3 +169,17 @@ def test_pid_converges_from_an_offset_start():
     out = pid.pid_via_points(traj, t, [0.5], [[0.5, 0.25]], x0=[0.5, -0.5], kp=40.0, ki=5.0)
     assert np.abs(out[0] - [0.5, -0.5]).max() < 1e-12
     assert np.abs(out[-20:] - traj[-20:]).max() < 0.02
+
+
+def test_sampler_options_share_sizes_or_times_across_the_batch():
+    d = _demos()
+    gen = torch.Generator().manual_seed(0)
+    sizes = ContextTargetSampler(d, batch_size=16, n_max=5, m_max=7, sizes_per_batch=True)
+    for _ in range(5):
+        b = sizes.sample(gen)
+        assert len(set(b.obs_mask.sum(1).tolist())) == 1
+        assert len(set(b.query_mask.sum(1).tolist())) == 1
+        assert len({tuple(row) for row in b.obs_t[:, :, 0].tolist()}) > 1  # times differ
+    shared = ContextTargetSampler(d, batch_size=16, n_max=5, m_max=7, shared_times=True)
+    b = shared.sample(gen)
+    assert (b.obs_t == b.obs_t[:1]).all() and (b.query_t == b.query_t[:1]).all()
