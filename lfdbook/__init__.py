@@ -17,8 +17,16 @@ meshcat_scene
     self-contained animated HTML page.
 arm
     A small planar arm in MuJoCo used by the tour.
-toy_data
-    Seeded 1-D demonstration generators used by the tour.
+toy_data, synthetic
+    Seeded demonstration generators (the tour and Chapter 2; the thesis' synthetic sets).
+checks
+    Input validation shared by the models and the data container.
+cnp, cnep, pemp
+    The neural movement primitives: CNMP/CNP and FFNN, CNEP, PEMP (Chapter 2).
+demos, training
+    The demonstrations container; the sampler, ``fit``, checkpoints and resume.
+pid, protocols, experiments
+    The PID via-point controller, the evaluation protocols, reproduced experiments.
 results, targets, report
     The results schema, the thesis' target numbers and the reproduction report.
 harness

@@ -6,16 +6,11 @@ the book and the check that guards it come from the same code.
 
 from __future__ import annotations
 
-import time
-from collections.abc import Callable
-
 import numpy as np
 
 from lfdbook import protocols, synthetic
 from lfdbook.cnep import CNEP
 from lfdbook.cnp import CNMP
-from lfdbook.seeding import seed_everything
-from lfdbook.training import fit
 
 #: The thesis' training recipe for the bimodal set (Section 4.4.3; author's code).
 THESIS_BIMODAL_RECIPE = {"batch_size": 32, "n_max": 10, "m_max": 10, "lr": 3e-4}
@@ -40,40 +35,3 @@ def make_bimodal_model(kind: str, n_experts: int = 2):
         # one hidden layer of 258 in the query network: 50,954 parameters, as many as CNEP-2
         return CNMP(d_y=1, encoder_widths=(128,), latent_dim=128, decoder_widths=(258,))
     raise ValueError(f"kind must be 'CNEP' or 'CNMP', got {kind!r}")
-
-
-def bimodal_via_point_comparison(
-    *,
-    n_iters: int,
-    seed: int = 0,
-    recipe: dict | None = None,
-    lr_schedule: Callable[[int, int], float] | None = None,
-    kinds=("CNEP", "CNMP"),
-    progress: bool = False,
-) -> dict[str, dict[str, float]]:
-    """Train each model on the bimodal set and score it with the Table 4.1 protocol.
-
-    Returns ``{kind: {"mad", "mse", "routing", "wall_s", "params"}}``: the mean absolute
-    deviation and MSE from the nearest training demonstration over the 50 via-point tests, and
-    for CNEP the share of held-out trajectories (3 random observations) routed to the expert
-    of their mode.
-    """
-    recipe = {**THESIS_BIMODAL_RECIPE, **(recipe or {})}
-    train, val, tests = bimodal_setup()
-    out = {}
-    for kind in kinds:
-        seed_everything(seed)
-        model = make_bimodal_model(kind)
-        start = time.perf_counter()
-        fit(model, train, val, n_iters=n_iters, seed=seed, lr_schedule=lr_schedule,
-            val_every=max(n_iters // 20, 1), progress=progress, **recipe)
-        wall = time.perf_counter() - start
-        res = protocols.evaluate_via_point_tests(
-            lambda ot, oy, qt, m=model: m.predict(ot, oy, qt).mean, train, tests)
-        row = {"mad": float(res["mad"].mean()), "mse": float(res["mse"].mean()),
-               "wall_s": wall, "params": float(sum(p.numel() for p in model.parameters()))}
-        if kind == "CNEP":
-            row["routing"] = float(protocols.routing_accuracy(
-                model, val, n_obs=3, rng=np.random.default_rng(seed + 7))[0])
-        out[kind] = row
-    return out
