@@ -18,7 +18,7 @@ import numpy as np
 from lfdbook import protocols
 from lfdbook.experiments import THESIS_BIMODAL_RECIPE, bimodal_setup, make_bimodal_model
 from lfdbook.seeding import seed_everything
-from lfdbook.training import cosine_schedule, fit
+from lfdbook.training import fit
 
 RECIPES = {
     "thesis (batch 32, lr 3e-4, n_max = m_max = 10)": dict(THESIS_BIMODAL_RECIPE),
@@ -32,7 +32,6 @@ def run(name, recipe, *, threshold, budget_s, every, seed):
     seed_everything(seed)
     model = make_bimodal_model("CNEP")
     clock = {"train": 0.0, "last": time.perf_counter(), "hit": None, "it": None}
-    schedule = recipe.pop("schedule", None)
 
     def callback(i, m, history):
         now = time.perf_counter()
@@ -48,8 +47,7 @@ def run(name, recipe, *, threshold, budget_s, every, seed):
         return clock["train"] > budget_s
 
     fit(model, train, None, n_iters=10**6, seed=seed, callback=callback, callback_every=every,
-        lr_schedule=cosine_schedule() if schedule == "cosine" else None, progress=False,
-        **recipe)
+        progress=False, **recipe)
     return clock["hit"], clock["it"]
 
 

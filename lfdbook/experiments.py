@@ -1,7 +1,8 @@
-"""Reproduced experiments: one function per claim, returning tidy results.
+"""Shared experiment set-ups, so that notebooks, tests and benchmarks use the same data.
 
-The notebooks, the tests and the reproduction report all call these functions, so a number in
-the book and the check that guards it come from the same code.
+For now: the thesis' bimodal set with its 50 via-point tests and the parameter-matched models
+(used by ``benchmarks/`` and ``tests/test_protocols.py``).  The chapter issues add one function
+per thesis table or figure here, returning tidy results for the notebooks and the report.
 """
 
 from __future__ import annotations
