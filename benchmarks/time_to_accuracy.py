@@ -5,7 +5,12 @@ is how fast a recipe reaches a given accuracy.  Each recipe trains CNEP-2 on the
 every ``--every`` iterations, scores it with the Table 4.1 protocol (mean absolute deviation from
 the nearest training demonstration over 50 via-point tests); the clock excludes the scoring.
 
-    .venv/bin/python benchmarks/time_to_accuracy.py --budget 600
+The thesis recipe uses the linear time input and one context per sample, as the author's code
+did; the other recipes use the positional-encoding phase and one set of context times per batch
+(why: :mod:`lfdbook.experiments`).  A recipe that never reaches the threshold within the budget
+is reported as such; the speed-up is then a lower bound.
+
+    .venv/bin/python benchmarks/time_to_accuracy.py --budget 300
 """
 
 from __future__ import annotations
@@ -18,19 +23,22 @@ import numpy as np
 from lfdbook import protocols
 from lfdbook.experiments import THESIS_BIMODAL_RECIPE, bimodal_setup, make_bimodal_model
 from lfdbook.seeding import seed_everything
-from lfdbook.training import fit
+from lfdbook.training import cosine_schedule, fit
 
 RECIPES = {
-    "thesis (batch 32, lr 3e-4, n_max = m_max = 10)": dict(THESIS_BIMODAL_RECIPE),
-    "small contexts (batch 32, lr 3e-4, n_max 3, m_max 20)":
-        dict(THESIS_BIMODAL_RECIPE, n_max=3, m_max=20),
+    "thesis (linear t, batch 32, lr 3e-4)": dict(THESIS_BIMODAL_RECIPE, phase="linear"),
+    "PE phase, shared times, lr 3e-4": dict(THESIS_BIMODAL_RECIPE, phase="positional",
+                                              shared_times=True),
+    "PE phase, shared times, lr 1e-3 cosine/20k": dict(
+        THESIS_BIMODAL_RECIPE, phase="positional", shared_times=True, lr=1e-3,
+        lr_schedule=lambda i, n: cosine_schedule()(min(i, 20000), 20000)),
 }
 
 
 def run(name, recipe, *, threshold, budget_s, every, seed):
     train, val, tests = bimodal_setup()
     seed_everything(seed)
-    model = make_bimodal_model("CNEP")
+    model = make_bimodal_model("CNEP", phase=recipe.pop("phase"))
     clock = {"train": 0.0, "last": time.perf_counter(), "hit": None, "it": None}
 
     def callback(i, m, history):
@@ -54,7 +62,7 @@ def run(name, recipe, *, threshold, budget_s, every, seed):
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--threshold", type=float, default=0.02)
-    parser.add_argument("--budget", type=float, default=600.0, help="seconds per recipe")
+    parser.add_argument("--budget", type=float, default=300.0, help="seconds per recipe")
     parser.add_argument("--every", type=int, default=1000)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
@@ -69,7 +77,10 @@ def main():
         if hit is None:
             print(f"  {name}: not reached within {args.budget:.0f} s")
         else:
-            ratio = f", {base / hit:.1f}x faster than the thesis recipe" if base else ""
+            if base:
+                ratio = f", {base / hit:.1f}x faster than the thesis recipe"
+            else:  # the thesis recipe ran out of budget: its time is at least the budget
+                ratio = f", at least {args.budget / hit:.1f}x faster than the thesis recipe"
             print(f"  {name}: {hit:.0f} s ({it} iterations){ratio}")
 
 

@@ -157,9 +157,10 @@ def fit(
         Trajectories per batch and the largest numbers of observations / targets per sample.
     shared_times
         Draw one set of observation/target times (and one n, m) for the whole batch instead of
-        independent ones per sample.  The gate then has to separate trajectories by their
-        values alone, but each batch shows far fewer distinct contexts: on the bimodal set it
-        trained markedly slower, so it is off by default.
+        independent ones per sample.  Each batch then shows fewer distinct contexts, which
+        slows a CNMP down (off by default), but a CNEP's gate can no longer balance its experts
+        by context size or position and has to split the batch by the values: on the bimodal
+        set this is what makes the gate route by mode (see :mod:`lfdbook.experiments`).
     sizes_per_batch
         Draw one ``n`` and one ``m`` per batch (times still per sample), as the thesis author's
         sampler did, instead of one per sample.

@@ -44,6 +44,7 @@ from torch.nn import functional as F
 from lfdbook import pid, toy_data
 from lfdbook.cnp import CNMP
 from lfdbook.demos import Demonstrations
+from lfdbook.experiments import bimodal_setup, run_bimodal
 from lfdbook.profiles import by_profile
 from lfdbook.seeding import seed_everything
 from lfdbook.training import fit
@@ -288,6 +289,81 @@ print("executed at the via points:    ", np.round(executed[steps, 0], 4))
 assert np.abs(executed[steps] - via_y).max() < 1e-6
 
 # %% [markdown]
+# ## A look ahead: two modes, two experts
+#
+# Chapter 4's model, CNEP, keeps this encoder and mean but gives the query network $K$ copies
+# (*experts*) and a **gate**, a softmax over $r$ that picks one expert per trajectory. On the
+# thesis' bimodal toy — two sinusoid families, $1.5\sin 2\pi t$ and $\cos 5\pi t$, each with a
+# small random offset — the gate should learn to send each family to its own expert. The test is
+# the thesis' Table 4.1 protocol: condition on a point where the two modes come close plus the
+# end point, and measure the mean absolute deviation (MAD) of the generated trajectory from the
+# nearest training demonstration.
+#
+# Two choices differ from the thesis, both for reasons measured in this book
+# (`benchmarks/bimodal_phase_study.py`):
+#
+# * **Time input.** With the linear time $t$, neither model at the thesis' sizes learns this set
+#   within CPU minutes (MAD 0.6–0.8 after 20k–45k iterations; the author trained for millions of
+#   iterations on a GPU). Both models here get the positional encoding of PEMP (Chapter 5)
+#   instead, which learns it in seconds.
+# * **Context sampling.** If every trajectory in a batch gets its own context size, the gate can
+#   keep its experts equally busy by splitting on *how many* points it sees rather than on the
+#   mode, and then sends every 2-point test context to the same expert. Drawing one set of context
+#   times per batch (`shared_times=True`) removes that shortcut. CNMP keeps per-sample contexts,
+#   its faster setting.
+
+# %%
+bimodal_iters = by_profile(PROFILE, smoke=1500, quick=15000, full=15000)
+runs = {kind: run_bimodal(kind, n_iters=bimodal_iters, seed=SEED) for kind in ("CNEP", "CNMP")}
+train_bi, val_bi, tests_bi = bimodal_setup()
+print(f"{bimodal_iters} iterations each (batch 32, n_max = m_max = 10, Adam 3e-4)")
+print(f"{'model':6s} {'params':>7s} {'MAD':>7s} {'MSE':>8s} {'routing':>8s} {'train s':>8s}")
+for kind, run in runs.items():
+    params = sum(p.numel() for p in run["model"].parameters())
+    routing = f"{run['routing']:.3f}" if "routing" in run else "-"
+    print(f"{kind:6s} {params:7d} {run['mad']:7.4f} {run['mse']:8.5f} {routing:>8s} "
+          f"{run['wall_s']:8.1f}")
+
+# %% [markdown]
+# *Routing* is how often the gate's choice agrees with the mode label on held-out trajectories
+# conditioned on 3 random points. Below, one via-point test per mode: the grey lines are the
+# training demonstrations, the crosses the two conditioning points.
+
+# %%
+cnep, cnmp = runs["CNEP"]["model"], runs["CNMP"]["model"]
+picks = [next(i for i, te in enumerate(tests_bi) if train_bi.labels[te.demo] == mode)
+         for mode in (0, 1)]
+fig, axes = plt.subplots(1, 2, figsize=(11, 3), sharey=True)
+for ax, i in zip(axes, picks, strict=True):
+    te = tests_bi[i]
+    for mode, colour in ((0, "0.75"), (1, "0.55")):
+        ax.plot(train_bi.t, train_bi.Y[train_bi.labels == mode, :, 0][:20].T, color=colour,
+                lw=0.5)
+    p_cnep = cnep.predict(te.obs_t, te.obs_y, train_bi.t)
+    p_cnmp = cnmp.predict(te.obs_t, te.obs_y, train_bi.t)
+    ax.plot(train_bi.t, p_cnep.mean[:, 0], f"C{p_cnep.expert + 1}", lw=2,
+            label=f"CNEP (expert {p_cnep.expert}, gate {p_cnep.gate.max():.2f})")
+    ax.plot(train_bi.t, p_cnmp.mean[:, 0], "k--", lw=1.2, label="CNMP")
+    ax.plot(te.obs_t, te.obs_y[:, 0], "kx", ms=9, mew=2)
+    ax.set(title=f"a mode-{train_bi.labels[te.demo]} test", xlabel="t")
+    ax.legend(loc="lower left", fontsize=8)
+axes[0].set_ylabel("y")
+plt.show()
+
+assert all(np.isfinite(run["mad"]) for run in runs.values())
+if PROFILE != "smoke":
+    # bands from real runs (seeds 0-2 at 15k iterations: routing 1.0, MAD 0.025-0.029)
+    assert runs["CNEP"]["routing"] >= 0.95, runs["CNEP"]["routing"]
+    assert runs["CNEP"]["mad"] < 0.04, runs["CNEP"]["mad"]
+
+# %% [markdown]
+# With this budget CNEP routes the modes cleanly and follows the right family. The CNMP result
+# above is one seed; CNMP's accuracy at this budget varies much more from seed to seed than
+# CNEP's, so compare the two over several seeds with `benchmarks/bimodal_cnep_vs_cnmp.py` (the
+# Chapter 2 page lists its numbers next to the thesis' 0.013 for CNEP and 0.043 for CNMP).
+# Chapter 4 builds CNEP, its loss terms and the full benchmark step by step.
+
+# %% [markdown]
 # ## Summary
 #
 # * A CNP is an encoder, a masked mean and a query network with a Gaussian head, trained by
@@ -298,6 +374,8 @@ assert np.abs(executed[steps] - via_y).max() < 1e-6
 #   resume; `model.predict(obs_t, obs_y, query_t)` conditions on any points.
 # * More observations narrow the predictive band; via points bend the trajectory, and the PID
 #   controller makes the executed motion pass exactly through them.
+# * CNEP adds a gate and several experts; on two modes the gate learns to route each to its own
+#   expert, provided the time input is rich enough and the batch does not offer it a shortcut.
 #
 # ## Exercises
 #
@@ -310,3 +388,5 @@ assert np.abs(executed[steps] - via_y).max() < 1e-6
 #    extrapolating?
 # 4. Give the encoder only $y_j$ (no $t_j$). Can the model still tell *where* in time an
 #    observation lies? Test it with the 1-point panel.
+# 5. Train the bimodal CNEP with `run_bimodal("CNEP", ..., shared_times=False)` and look at which
+#    expert answers the 2-point tests. Then try `phase="linear"`: how many iterations does it need?
