@@ -31,7 +31,7 @@ def test_astar_elastic_bands_goes_around_a_pedestrian_on_the_line():
 def test_sfm_and_astar_share_the_controller_protocol():
     env = SocialNavEnv()
     scenario = Scenario(start=(-3.0, -3.0), goal=(3.0, 3.0))
-    for controller in (SFMController().for_env(env), AStarElasticBands(env)):
+    for controller in (SFMController.for_env(env), AStarElasticBands(env)):
         ep = rollout(env, controller, scenario)
         assert ep.success
 

@@ -673,3 +673,20 @@ def _column(rows: list[Mapping], key: str) -> np.ndarray:
     if values.ndim != 1:
         raise ValueError(f"episodes: metric {key!r} must be a scalar in every episode")
     return values
+
+
+def metrics_of_episode(episode, *, zones=THESIS_ZONES, time_limit=None) -> EpisodeMetrics:
+    """:func:`episode_metrics` of a recorded :class:`lfdbook.nav.world.Episode`.
+
+    The start, goal, goal radius and body radii are read from the episode, so the collision and
+    success rules are the world's own.
+    """
+    for attr in ("robot", "peds", "dt", "goal", "scenario", "robot_radius", "ped_radius",
+                 "goal_radius"):
+        if not hasattr(episode, attr):
+            raise TypeError(f"episode must be a recorded Episode (no attribute {attr!r}), got "
+                            f"{type(episode).__name__}")
+    return episode_metrics(episode.robot, episode.peds, episode.dt, episode.scenario.start,
+                           episode.goal, goal_radius=episode.goal_radius,
+                           r_robot=episode.robot_radius, r_ped=episode.ped_radius, zones=zones,
+                           time_limit=time_limit)
