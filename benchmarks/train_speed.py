@@ -59,11 +59,20 @@ def _linear_flops(rows: int, net: nn.Module) -> int:
                for m in net.modules() if isinstance(m, nn.Linear))
 
 
-def step_flops(model, batch: int, n_max: int, m_max: int) -> int:
-    """Matmul FLOPs of one training step (forward x 3 for forward + backward)."""
+def step_flops(model, batch: int, n_max: int, m_max: int, *, as_executed: bool = True) -> int:
+    """Matmul FLOPs of one training step (forward x 3 for forward + backward).
+
+    ``as_executed=False`` counts a batched CNEP as if its experts' first layer multiplied the
+    latent ``r`` once per query, as the standard (looped) formulation does: the work the
+    batched step replaces, for the "effective" column.
+    """
     fwd = _linear_flops(batch * n_max, model.encoder)
     if isinstance(model, LoopedCNEP):
         fwd += sum(_linear_flops(batch * m_max, e) for e in model.loop)
+        fwd += _linear_flops(batch, model.gate)
+    elif isinstance(model, CNEP) and not as_executed:
+        ws = model.experts.weights
+        fwd += sum(2 * batch * m_max * model.n_experts * w.shape[1] * w.shape[2] for w in ws)
         fwd += _linear_flops(batch, model.gate)
     elif isinstance(model, CNEP):
         ws = model.experts.weights
@@ -95,7 +104,8 @@ def measure(model, demos, *, batch, n_max, m_max, seconds: float = 6.0, warmup: 
         step()
         n += 1
     its = n / (time.perf_counter() - start)
-    return its, its * step_flops(model, batch, n_max, m_max) / 1e9
+    return (its, its * step_flops(model, batch, n_max, m_max) / 1e9,
+            its * step_flops(model, batch, n_max, m_max, as_executed=False) / 1e9)
 
 
 def main() -> None:
@@ -127,16 +137,19 @@ def main() -> None:
                     simple, dict(batch=20, n_max=100, m_max=100)))
 
     print(f"{'configuration':18s} {'params':>8s} {'it/s':>8s} {'samples/s':>10s} "
-          f"{'GFLOP/s':>8s} {'of peak':>8s}")
+          f"{'GFLOP/s':>8s} {'of peak':>8s} {'effective':>10s}")
     rates = {}
     for name, make, data, cfg in configs:
         torch.manual_seed(0)
         model = make()
-        its, gflops = measure(model, data, **cfg)
+        its, gflops, effective = measure(model, data, **cfg)
         rates[name.strip()] = its
         params = sum(p.numel() for p in model.parameters())
         print(f"{name:18s} {params:8d} {its:8.1f} {its * cfg['batch']:10.0f} {gflops:8.1f} "
-              f"{gflops / peak:8.1%}", flush=True)
+              f"{gflops / peak:8.1%} {effective / peak:10.1%}", flush=True)
+    print("GFLOP/s counts the matrix products each step executes; 'effective' counts, for the\n"
+          "batched CNEP, the products of the standard formulation it replaces (r multiplied once\n"
+          "per query instead of once per trajectory), as a fraction of the same peak.")
     for k in (2, 4, 8):
         ratio = rates[f"CNEP-{k} bimodal"] / rates[f"CNEP-{k} looped"]
         print(f"CNEP-{k}: batched experts {ratio:.2f}x the iterations/s of the Python loop")
