@@ -12,6 +12,11 @@ parts:
       - file: chapters/02_cnp
         sections:
           - file: executed/02_cnp_from_scratch
+  - caption: Social navigation
+    chapters:
+      - file: chapters/03_nav
+        sections:
+          - file: executed/03a_nav_world
   - caption: Results
     chapters:
       - file: report
