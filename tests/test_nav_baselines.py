@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from lfdbook.nav import metrics
 from lfdbook.nav.baselines import AStarElasticBands
 from lfdbook.nav.sfm import SFMController
 from lfdbook.nav.world import Scenario, ScenarioConfig, SocialNavEnv, random_scenario, rollout
@@ -39,3 +40,18 @@ def test_sfm_and_astar_share_the_controller_protocol():
 def test_astar_elastic_bands_needs_a_navigation_world():
     with pytest.raises(TypeError, match="env"):
         AStarElasticBands(object())
+
+
+def test_metrics_of_episode_uses_the_worlds_radii_and_goal():
+    env = SocialNavEnv()
+    scenario = Scenario(start=(-4.0, 0.0), goal=(4.0, 0.0), ped_pos=[(0.0, 1.5)],
+                        ped_static=[True])
+    ep = rollout(env, SFMController.for_env(env), scenario)
+    m = metrics.metrics_of_episode(ep)
+    assert m.success == ep.success and m.collisions == 0
+    assert m.time_to_goal == pytest.approx(metrics.time_to_goal(ep.robot, ep.goal, ep.dt,
+                                                                ep.goal_radius))
+    assert m.closest_distance == pytest.approx(
+        np.linalg.norm(ep.robot - ep.peds[:, 0], axis=1).min())
+    with pytest.raises(TypeError, match="episode"):
+        metrics.metrics_of_episode(np.zeros((5, 2)))

@@ -139,14 +139,6 @@ def _ticks_every_second(dt: float) -> int:
     return max(1, int(round(1.0 / dt)))
 
 
-def _outcome(episode: Episode) -> str:
-    t_end = episode.num_steps * episode.dt
-    if episode.collision:
-        return f"collision at {t_end:.1f} s"
-    if episode.success:
-        return f"success in {t_end:.1f} s"
-    return f"time-out after {t_end:.1f} s"
-
 
 def _segments(xy: np.ndarray) -> np.ndarray:
     return np.stack([xy[:-1], xy[1:]], axis=1)
@@ -348,7 +340,7 @@ def plot_episode(episode: Episode, ax: Axes | None = None, *, zones=THESIS_ZONES
         path_colour = (ROBOT_COLOUR if not (time_colour or speed_colour)
                        else mpl.colormaps["plasma" if speed_colour else "viridis"](0.6))
         _legend_below(ax, _legend_handles(episode, bool(at), path_colour))
-    ax.set_title(_outcome(episode) if title is None else str(title))
+    ax.set_title(episode.outcome if title is None else str(title))
     return ax
 
 
@@ -443,7 +435,7 @@ def plot_distance_to_people(episode: Episode, ax: Axes | None = None, *, zones=T
     ax.set_ylim(0.0, top)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("distance to nearest person [m]")
-    ax.set_title(_outcome(episode))
+    ax.set_title(episode.outcome)
     if legend:
         _legend_below(ax, ncols=4, pad=0.25)
     return ax
@@ -494,9 +486,9 @@ def plot_episodes(episodes, ncols: int = 4, *, panel_size: float = 3.0,
             raise ValueError(f"titles must have one entry per episode ({len(episodes)}), got "
                              f"{len(titles)}")
     elif names is not None:
-        titles = [f"{n}: {_outcome(ep)}" for n, ep in zip(names, episodes, strict=True)]
+        titles = [f"{n}: {ep.outcome}" for n, ep in zip(names, episodes, strict=True)]
     else:
-        titles = [f"#{i}: {_outcome(ep)}" for i, ep in enumerate(episodes)]
+        titles = [f"#{i}: {ep.outcome}" for i, ep in enumerate(episodes)]
     for key in ("ax", "title"):
         if key in kw:
             raise TypeError(f"plot_episodes sets {key!r} itself; do not pass it")
@@ -574,7 +566,7 @@ def compare_paths(episodes_by_method: Mapping[str, Episode], ax: Axes | None = N
         colour = (colours or {}).get(name, METHOD_COLOURS[k % len(METHOD_COLOURS)])
         _draw_pedestrians(ax, ep, colour, linestyle=":", discs=False, alpha=0.7)
         ax.plot(ep.robot[:, 0], ep.robot[:, 1], color=colour, lw=2.0, gid="robot_path",
-                label=f"{name} ({_outcome(ep)})", zorder=3)
+                label=f"{name} ({ep.outcome})", zorder=3)
         _robot_end(ax, ep, colour)
     ax.set_title("paths by method")
     if legend:

@@ -128,14 +128,6 @@ def _check_max_frames(max_frames) -> int:
     return int(max_frames)
 
 
-def _outcome(episode: Episode) -> str:
-    t_end = episode.num_steps * episode.dt
-    if episode.collision:
-        return f"collision at {t_end:.1f} s"
-    if episode.success:
-        return f"success in {t_end:.1f} s"
-    return f"time-out after {t_end:.1f} s"
-
 
 # ---------------------------------------------------------------------------------------------
 # public API
@@ -310,4 +302,4 @@ def episode_scene(episode: Episode, *, fps: float | None = None, title: str | No
 
 
 def _title(episode: Episode, title) -> str:
-    return f"social navigation: {_outcome(episode)}" if title is None else str(title)
+    return f"social navigation: {episode.outcome}" if title is None else str(title)

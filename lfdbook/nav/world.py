@@ -735,6 +735,16 @@ class Episode:
     scenario: Scenario
 
     @property
+    def outcome(self) -> str:
+        """How the episode ended, in words: "success in 12.3 s", "collision at ...", ..."""
+        t_end = self.num_steps * self.dt
+        if self.collision:
+            return f"collision at {t_end:.1f} s"
+        if self.success:
+            return f"success in {t_end:.1f} s"
+        return f"time-out after {t_end:.1f} s"
+
+    @property
     def num_steps(self) -> int:
         """Steps taken (``T - 1``)."""
         return self.actions.shape[0]
