@@ -10,7 +10,12 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from lfdbook._scalars import check_positive_float, check_positive_int  # noqa: F401
+from lfdbook._validation import (  # noqa: F401  (the scalar checks are re-exported)
+    check_layout,
+    check_positive_float,
+    check_positive_int,
+    numeric_array,
+)
 
 
 def as_tensor(name: str, x, *, ndim: int | tuple[int, ...], last_dim: int | None = None,
@@ -29,27 +34,10 @@ def as_tensor(name: str, x, *, ndim: int | tuple[int, ...], last_dim: int | None
         if t.is_complex() or t.dtype == torch.bool:
             raise TypeError(f"{name} must be a real-valued array, got a {t.dtype} tensor")
     else:
-        try:
-            arr = np.asarray(x)
-        except (TypeError, ValueError) as exc:
-            raise TypeError(f"{name} must be a numeric array, got {type(x).__name__}") from exc
-        if arr.dtype == object or not (np.issubdtype(arr.dtype, np.number)
-                                       or arr.dtype == np.bool_):
-            raise TypeError(f"{name} must be a numeric array, got dtype {arr.dtype}")
-        if np.iscomplexobj(arr):
-            raise TypeError(f"{name} must be real-valued, got dtype {arr.dtype}")
+        arr = numeric_array(name, x)
         t = torch.from_numpy(np.ascontiguousarray(arr, dtype=np.float64))
     t = t.to(dtype)
-    allowed = (ndim,) if isinstance(ndim, int) else tuple(ndim)
-    if t.ndim not in allowed:
-        want = " or ".join(str(a) for a in allowed)
-        raise ValueError(f"{name} must have {want} dimensions, got shape {tuple(t.shape)}")
-    if last_dim is not None and t.shape[-1] != last_dim:
-        raise ValueError(
-            f"{name} must have size {last_dim} in its last dimension, got shape {tuple(t.shape)}"
-        )
-    if not allow_empty and t.numel() == 0:
-        raise ValueError(f"{name} is empty (shape {tuple(t.shape)})")
+    check_layout(name, tuple(t.shape), ndim=ndim, last_dim=last_dim, allow_empty=allow_empty)
     if not torch.isfinite(t).all():
         raise ValueError(f"{name} contains NaN or infinite values")
     return t

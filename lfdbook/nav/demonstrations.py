@@ -35,8 +35,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from lfdbook._validation import as_array, check_positive_float, check_positive_int
 from lfdbook.demos import Demonstrations
-from lfdbook.nav._checks import as_array, check_positive_float, check_positive_int
 from lfdbook.nav.sfm import ROBOT_SFM, SFMController, SFMParams
 from lfdbook.nav.world import (
     OBS_PED_FIELDS,

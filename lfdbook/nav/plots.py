@@ -43,7 +43,7 @@ from matplotlib.colors import Normalize, to_rgba
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch, Rectangle
 
-from lfdbook.nav._checks import check_positive_float
+from lfdbook._validation import check_positive_float
 from lfdbook.nav.metrics import THESIS_ZONES, _zones, nearest_pedestrian_distance
 from lfdbook.nav.world import Episode
 

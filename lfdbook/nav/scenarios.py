@@ -55,7 +55,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lfdbook.nav._checks import check_positive_float, check_positive_int
+from lfdbook._validation import check_positive_float, check_positive_int
 from lfdbook.nav.sfm import ROBOT_SFM
 from lfdbook.nav.world import Scenario, ScenarioConfig, random_scenario
 from lfdbook.seeding import check_seed

@@ -39,7 +39,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from lfdbook.nav._checks import as_array, check_positive_float
+from lfdbook._validation import as_array, check_positive_float
 
 __all__ = [
     "PEDESTRIAN_SFM",

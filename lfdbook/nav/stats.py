@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 from scipy import stats
 
-from lfdbook.nav._checks import as_array, check_positive_int
+from lfdbook._validation import as_array, check_positive_int
 
 __all__ = ["TwoProportionZTest", "WelchTTest", "two_proportion_z_test", "welch_t_test"]
 

@@ -39,7 +39,7 @@ from dataclasses import dataclass, field, fields
 import gymnasium as gym
 import numpy as np
 
-from lfdbook.nav._checks import as_array, check_positive_float, check_positive_int
+from lfdbook._validation import as_array, check_positive_float, check_positive_int
 from lfdbook.nav.sfm import (
     _SELF_PAD,
     PEDESTRIAN_SFM,
