@@ -66,10 +66,14 @@ THESIS_ZONES: tuple[float, float] = (0.5, 1.0)
 #: (intimate, personal) zone radii in metres after Hall's proxemics, as used by SEAN.
 HALL_ZONES: tuple[float, float] = (0.45, 1.2)
 
-#: Default goal radius, robot radius and pedestrian radius (metres), the CrowdNav values.
+#: Default goal radius, robot radius and pedestrian radius (metres): the body sizes of the
+#: book's world (:class:`lfdbook.nav.world.SocialNavEnv` uses these constants), so scoring a
+#: recorded episode with the defaults applies the world's own collision and success rules.  The
+#: two radii sum to 0.43 m, below both intimate radii, so an intimate-zone intrusion is not
+#: automatically a collision.
 DEFAULT_GOAL_RADIUS = 0.3
-DEFAULT_ROBOT_RADIUS = 0.3
-DEFAULT_PED_RADIUS = 0.3
+DEFAULT_ROBOT_RADIUS = 0.25
+DEFAULT_PED_RADIUS = 0.18
 
 
 # --------------------------------------------------------------------------------------------

@@ -40,6 +40,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from lfdbook._validation import as_array, check_positive_float
+from lfdbook.nav.metrics import DEFAULT_PED_RADIUS, DEFAULT_ROBOT_RADIUS
 
 __all__ = [
     "PEDESTRIAN_SFM",
@@ -96,7 +97,7 @@ class SFMParams:
     range: float = 0.25
     max_speed: float = 2.5
     desired_speed: float = 1.0
-    radius: float = 0.18
+    radius: float = DEFAULT_PED_RADIUS
     anisotropy: float = 0.5
     obstacle_strength: float = 6.40
     obstacle_range: float = 0.25
@@ -136,7 +137,8 @@ PEDESTRIAN_SFM = SFMParams()
 #: reproduces the thesis' Table 3.1 SFM row roughly (13.18 m path in 22.83 s, i.e. about
 #: 0.58 m/s on average); the Robotino-sized radius 0.25 m; a 1.5 s anticipation horizon and
 #: side bias 0.5 so a pedestrian walking straight at the robot is passed on the right.
-ROBOT_SFM = SFMParams(desired_speed=0.6, radius=0.25, anticipation_time=1.5, side_bias=0.5)
+ROBOT_SFM = SFMParams(desired_speed=0.6, radius=DEFAULT_ROBOT_RADIUS, anticipation_time=1.5,
+                      side_bias=0.5)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -432,8 +434,9 @@ class SFMController:
     """
 
     def __init__(self, params: SFMParams = ROBOT_SFM, *, max_speed: float = 1.0,
-                 max_accel: float = 1.5, dt: float = 0.1, robot_radius: float = 0.25,
-                 ped_radius: float = 0.18):
+                 max_accel: float = 1.5, dt: float = 0.1,
+                 robot_radius: float = DEFAULT_ROBOT_RADIUS,
+                 ped_radius: float = DEFAULT_PED_RADIUS):
         self.params = _check_params(params)
         self.max_speed = min(check_positive_float("max_speed", max_speed), params.max_speed)
         self.max_accel = check_positive_float("max_accel", max_accel)

@@ -40,6 +40,7 @@ import gymnasium as gym
 import numpy as np
 
 from lfdbook._validation import as_array, check_positive_float, check_positive_int
+from lfdbook.nav.metrics import DEFAULT_GOAL_RADIUS, DEFAULT_PED_RADIUS, DEFAULT_ROBOT_RADIUS
 from lfdbook.nav.sfm import (
     _SELF_PAD,
     PEDESTRIAN_SFM,
@@ -327,7 +328,7 @@ class ScenarioConfig:
 
 
 def random_scenario(rng: np.random.Generator, config: ScenarioConfig | None = None, *,
-                    ped_radius: float = 0.18, max_tries: int = 200) -> Scenario:
+                    ped_radius: float = DEFAULT_PED_RADIUS, max_tries: int = 200) -> Scenario:
     """Draw a random task from ``rng`` (thesis Appendix A.2).
 
     Start and goal are uniform inside the arena (less ``margin``) and at least
@@ -448,9 +449,11 @@ class SocialNavEnv(gym.Env):
 
     metadata = {"render_modes": [], "render_fps": 10}
 
-    def __init__(self, *, dt: float = 0.1, max_steps: int = 600, robot_radius: float = 0.25,
-                 ped_radius: float = 0.18, max_speed: float = 1.0, max_accel: float = 1.5,
-                 goal_radius: float = 0.3, num_peds_observed: int = DEFAULT_NUM_PEDS_OBSERVED,
+    def __init__(self, *, dt: float = 0.1, max_steps: int = 600,
+                 robot_radius: float = DEFAULT_ROBOT_RADIUS,
+                 ped_radius: float = DEFAULT_PED_RADIUS, max_speed: float = 1.0,
+                 max_accel: float = 1.5, goal_radius: float = DEFAULT_GOAL_RADIUS,
+                 num_peds_observed: int = DEFAULT_NUM_PEDS_OBSERVED,
                  sensor_range: float | None = None, peds_react_to_robot: bool = True,
                  ped_params: SFMParams = PEDESTRIAN_SFM,
                  scenario_config: ScenarioConfig | None = None, render_mode: str | None = None):
