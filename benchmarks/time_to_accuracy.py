@@ -25,13 +25,15 @@ from lfdbook.experiments import THESIS_BIMODAL_RECIPE, bimodal_setup, make_bimod
 from lfdbook.seeding import seed_everything
 from lfdbook.training import cosine_schedule, fit
 
+_COSINE = cosine_schedule()
+
 RECIPES = {
     "thesis (linear t, batch 32, lr 3e-4)": dict(THESIS_BIMODAL_RECIPE, phase="linear"),
     "PE phase, shared times, lr 3e-4": dict(THESIS_BIMODAL_RECIPE, phase="positional",
                                               shared_times=True),
     "PE phase, shared times, lr 1e-3 cosine/20k": dict(
         THESIS_BIMODAL_RECIPE, phase="positional", shared_times=True, lr=1e-3,
-        lr_schedule=lambda i, n: cosine_schedule()(min(i, 20000), 20000)),
+        lr_schedule=lambda i, n: _COSINE(min(i, 20000), 20000)),  # then stays at 5%
 }
 
 
