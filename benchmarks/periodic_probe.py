@@ -1,89 +1,64 @@
-"""PEMP vs CNMP vs the contextual ProMP on the periodic sets (thesis Table 5.1), as a probe.
+"""Why Chapter 5a trains with two hidden layers and Adam at 1e-3: a probe on the periodic sets.
 
-Trains PEMP (27-dim positional encoding of the step index, scale 0.2) and CNMP (linear time),
-both with the frequency context g = cycles / 5 and the author's sizes (one hidden layer of 256,
-batch 20, n_max = m_max = 100, Adam 3e-4), and prints the held-out MSE of the 1000-test protocol
-(on the unobserved points, and on the whole trajectory as the thesis reports it) every
-``--every`` iterations; the validation-selected contextual ProMP is scored on the same tests.
-Runs the two networks in two one-thread processes.
+Trains PEMP / CNMP configurations side by side (two one-thread processes) on the simple or
+complex set of thesis Section 5.3.1 and prints, every ``--iters / 4`` iterations, the held-out
+MSE on the unobserved points of 300 of the 1000 tests, then the final scores on all 1000.  Each
+configuration is ``KIND:SIZE:LR`` with a size of ``lfdbook.pemp_experiments.MODEL_SIZES``
+(``author`` is the thesis author's one hidden layer of 256, ``thesis`` the book's two).
 
-    .venv/bin/python benchmarks/periodic_probe.py --set simple --iters 15000 --every 3000
+    .venv/bin/python benchmarks/periodic_probe.py --iters 6000 \
+        --configs PEMP:author:3e-4 PEMP:author:1e-3 PEMP:thesis:1e-3 CNMP:thesis:1e-3
+
+Measured on the 2-core CPU machine (simple set, seed 0, 6000 iterations; in an earlier version
+of this script that scored the same 300 tests): PEMP author/3e-4 0.201, author/1e-3 0.092,
+thesis/1e-3 0.021, CNMP thesis/1e-3 0.247.  Also add ``--validated-promp`` to score the
+validation-selected contextual ProMP on the same tests (about a minute).
 """
 
 from __future__ import annotations
 
 import argparse
-import multiprocessing as mp
 import time
 
 import numpy as np
 
 
-def data(set_name: str):
-    from lfdbook import periodic
-
-    make = {"simple": periodic.simple_periodic_set, "complex": periodic.complex_periodic_set}
-    demos = make[set_name](200, 1200, rng=np.random.default_rng(0))
-    train, test = demos.split(0.1, seed=0)
-    tests = periodic.periodic_tests(test, 1000, rng=np.random.default_rng(2))
-    return train, test, tests
-
-
-def train_network(args):
-    import torch
-
-    from lfdbook import periodic
-    from lfdbook.cnp import CNMP
-    from lfdbook.pemp import PEMP, step_index_scale
-    from lfdbook.seeding import seed_everything
-    from lfdbook.training import fit
-
-    kind, set_name, iters, every, seed = args
-    torch.set_num_threads(1)
-    train, test, tests = data(set_name)
-    seed_everything(seed)
-    sizes = dict(d_y=1, d_gamma=1, encoder_widths=(256,), latent_dim=256, decoder_widths=(256,))
-    model = (PEMP(**sizes, pe_dim=27, pe_scale=step_index_scale(1200)) if kind == "PEMP"
-             else CNMP(**sizes))
-    lines, start = [], time.perf_counter()
-
-    def report(i, m, history):
-        scores = periodic.score_periodic_tests(
-            lambda ot, oy, qt, ctx: m.predict(ot, oy, qt, context=ctx).mean, test, tests)
-        lines.append(f"{kind:5s} it {i:6d} {time.perf_counter() - start:6.0f} s  "
-                     f"train NLL {np.mean(history.loss[-40:]):7.3f}  "
-                     f"MSE unobserved {scores.unobserved.mean():.4f}  "
-                     f"whole {scores.full.mean():.4f}")
-        print(lines[-1], flush=True)
-        return False
-
-    fit(model, train, None, n_iters=iters, seed=seed, batch_size=20, n_max=100, m_max=100,
-        lr=3e-4, callback=report, callback_every=every, progress=False)
-    return lines
+def parse_config(text: str) -> dict:
+    kind, size, lr = text.split(":")
+    return {"kind": kind, "size": size, "lr": float(lr)}
 
 
 def main():
+    from lfdbook import pemp_experiments as px
+
     parser = argparse.ArgumentParser()
-    parser.add_argument("--set", default="simple", choices=["simple", "complex"])
-    parser.add_argument("--iters", type=int, default=15000)
-    parser.add_argument("--every", type=int, default=3000)
+    parser.add_argument("--set", default="simple", choices=list(px.PERIODIC_SETS))
+    parser.add_argument("--iters", type=int, default=6000)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--configs", nargs="+", default=[
+        "PEMP:author:3e-4", "PEMP:author:1e-3", "PEMP:thesis:1e-3", "CNMP:thesis:1e-3"])
+    parser.add_argument("--validated-promp", action="store_true")
     args = parser.parse_args()
 
-    from lfdbook import periodic
-    from lfdbook.promp_baseline import ContextualProMP, select_basis_count
-
-    train, test, tests = data(args.set)
-    fit_set, val = train.split(0.1, seed=0)
-    val_tests = periodic.periodic_tests(val, 1000, rng=np.random.default_rng(1))
-    sweep = select_basis_count(fit_set, val, val_tests)
-    promp = ContextualProMP(int(sweep.count)).fit(train)
-    scores = periodic.score_periodic_tests(promp.predict, test, tests)
-    print(f"ProMP ({sweep.count} bases, validation-selected): MSE unobserved "
-          f"{scores.unobserved.mean():.4f}  whole {scores.full.mean():.4f}", flush=True)
-    jobs = [(kind, args.set, args.iters, args.every, args.seed) for kind in ("PEMP", "CNMP")]
-    with mp.get_context("spawn").Pool(2) as pool:
-        pool.map(train_network, jobs)
+    configs = [parse_config(c) for c in args.configs]
+    jobs = [dict(c, set=args.set, n_iters=args.iters, seed=args.seed,
+                 eval_every=max(args.iters // 4, 1), n_curve_tests=300) for c in configs]
+    start = time.perf_counter()
+    runs = px.run_periodic_grid(jobs, processes=2)
+    print(f"{args.set} set, seed {args.seed}, {args.iters} iterations "
+          f"({time.perf_counter() - start:.0f} s wall)")
+    for text, r in zip(args.configs, runs, strict=True):
+        curve = " ".join(f"{i}:{v:.4f}" for i, v in zip(r["curve"]["iters"],
+                                                       r["curve"]["unobserved"], strict=True))
+        print(f"{text:20s} {r['n_params']:8,d} params {r['wall_s']:6.0f} s  "
+              f"300-test curve {curve}  |  1000 tests: unobserved "
+              f"{np.mean(r['unobserved']):.4f}, whole {np.mean(r['full']):.4f}")
+    if args.validated_promp:
+        promp = px.promp_baseline(px.periodic_setup(args.set))
+        for name in ("ProMP", "ProMP (oracle count)", "ProMP (frequency only)"):
+            p = promp[name]
+            print(f"{name:24s} {p['count']:3d} bases: unobserved {p['unobserved'].mean():.4f}, "
+                  f"whole {p['full'].mean():.4f}")
 
 
 if __name__ == "__main__":

@@ -124,6 +124,15 @@ def render_markdown(results: dict[str, ExperimentResult], targets=TARGETS) -> st
             lines.append(f"| {t.method} | {t.dataset} | `{t.metric}` | {thesis} | {ours} | "
                          f"{diff} | {r.status} |")
         lines.append("")
+        if result is not None:
+            targeted = {r.target.key for r in group}
+            others = [r for r in result.rows if (r.method, r.dataset, r.metric) not in targeted]
+            if others:
+                lines += ["Further rows of this experiment (no thesis number):", "",
+                          "| method | dataset | metric | ours |", "|---|---|---|---|"]
+                lines += [f"| {r.method} | {r.dataset} | `{r.metric}` | "
+                          f"{_fmt(r.mean, r.std)} (n={r.n}) |" for r in others]
+                lines.append("")
     extra = sorted(set(results) - {t.experiment for t in targets})
     if extra:
         lines += ["## Further results (no thesis target)", ""]

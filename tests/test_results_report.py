@@ -110,3 +110,14 @@ def test_committed_results_are_valid():
     from lfdbook.harness import RESULTS_DIR
 
     report.load_results(RESULTS_DIR)  # raises on any malformed file
+
+
+def test_rows_without_a_thesis_number_are_listed_under_their_experiment():
+    rows = [ResultRow("PEMP", "simple", "whole_trajectory_error", 0.02, 0.001, 3),
+            ResultRow("PEMP", "simple", "unobserved_mse", 0.021, 0.001, 3)]
+    page = report.render_markdown({"table_5_1": ExperimentResult(
+        "table_5_1", "full", [0, 1, 2], rows, 10.0, "make reproduce")})
+    section = page.split("## Table 5.1")[1].split("## ")[0]
+    assert "Further rows of this experiment" in section
+    assert "| PEMP | simple | `unobserved_mse` | 0.021 ± 0.001 (n=3) |" in section
+    assert "Further rows" not in page.split("## Table 5.1")[0]
