@@ -9,6 +9,9 @@ parts:
           - file: executed/00_tour
   - caption: Foundations
     chapters:
+      - file: chapters/01_mp
+        sections:
+          - file: executed/01_movement_primitives
       - file: chapters/02_cnp
         sections:
           - file: executed/02_cnp_from_scratch
@@ -17,6 +20,11 @@ parts:
       - file: chapters/03_nav
         sections:
           - file: executed/03a_nav_world
+  - caption: Periodic skills
+    chapters:
+      - file: chapters/05_pemp
+        sections:
+          - file: executed/05a_pemp_from_scratch
   - caption: Results
     chapters:
       - file: report
