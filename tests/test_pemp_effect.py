@@ -9,6 +9,8 @@ n_max = m_max = 100, Adam 1e-3), 1500 iterations, PEMP and CNMP in two one-threa
     0      0.137                 0.357  0.38    88 %
     1      0.126                 0.362  0.35    97 %
 
+At seed 0 the smoothed training NLL at the end is 0.16 for PEMP and 0.80 for CNMP.
+
 The bands fail when the positional encoding stops paying off (ratio near 1, or PEMP no longer
 better on most tests) or when PEMP stops learning at all.  Fewer steps per trajectory would be
 cheaper but weaken the effect (600 steps: ratios 0.61 / 0.87), because the step-index encoding
