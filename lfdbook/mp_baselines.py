@@ -85,7 +85,13 @@ from scipy.special import logsumexp
 from lfdbook._validation import as_array
 from lfdbook.checks import check_positive_float, check_positive_int
 from lfdbook.demos import Demonstrations
-from lfdbook.promp_baseline import _check_count, _check_counts, rbf_basis
+from lfdbook.promp_baseline import (
+    _check_count,
+    _check_counts,
+    check_obs_var,
+    condition_weight_gaussian,
+    rbf_basis,
+)
 from lfdbook.protocols import ViaPointTest, evaluate_via_point_tests
 
 #: Candidate basis counts per dimension for :func:`select_promp_basis`: the thesis author's range
@@ -106,44 +112,6 @@ _INIT_PARAMS = ("kmeans++", "random")
 
 
 # -- shared pieces ----------------------------------------------------------------------------
-
-def condition_weight_gaussian(mean, cov, n_weights_per_dim: int, obs_t, obs_y,
-                              obs_var) -> tuple[np.ndarray, np.ndarray]:
-    """Condition a ProMP weight Gaussian on all observed points at once (Paraschos et al. 2013).
-
-    Parameters
-    ----------
-    mean, cov
-        Weight mean ``(d_y K,)`` and covariance ``(d_y K, d_y K)``, output dimensions outer (the
-        layout of ``movement_primitives.promp.ProMP``).
-    n_weights_per_dim
-        ``K``.
-    obs_t, obs_y
-        Observed times ``(n,)`` in [0, 1] and values ``(n, d_y)``.
-    obs_var
-        Observation noise variance per output dimension ``(d_y,)``.
-
-    Returns
-    -------
-    tuple of numpy.ndarray
-        The conditioned mean and covariance (unchanged when ``n = 0``).
-    """
-    mean = np.asarray(mean, float)
-    cov = np.asarray(cov, float)
-    obs_t = np.asarray(obs_t, float).reshape(-1)
-    if len(obs_t) == 0:
-        return mean, cov
-    obs_y = np.asarray(obs_y, float).reshape(len(obs_t), -1)
-    d_y = obs_y.shape[1]
-    h = np.kron(np.eye(d_y), rbf_basis(n_weights_per_dim, obs_t))      # (d n, d K)
-    noise = np.repeat(np.asarray(obs_var, float).reshape(d_y), len(obs_t))  # dims outer
-    s_ht = cov @ h.T
-    gram = h @ s_ht + np.diag(noise)
-    gain = np.linalg.solve(gram, s_ht.T).T                                # S H^T G^-1
-    new_mean = mean + gain @ (obs_y.T.ravel() - h @ mean)
-    new_cov = cov - gain @ s_ht.T
-    return new_mean, 0.5 * (new_cov + new_cov.T)
-
 
 def interpolation_matrix(grid, t) -> np.ndarray:
     """Rows that linearly interpolate values on the increasing ``grid`` at times ``t``.
@@ -290,13 +258,7 @@ class ProMPBaseline(_ViaPointModel):
     def __init__(self, n_weights_per_dim: int = 15, *, obs_var: float | str = "residual",
                  reg_covar: float = 1e-8, weights_ridge: float = 1e-12):
         self.n_weights_per_dim = _check_count("n_weights_per_dim", n_weights_per_dim)
-        if isinstance(obs_var, str):
-            if obs_var != "residual":
-                raise ValueError(f"obs_var must be 'residual' or a positive number, got "
-                                 f"{obs_var!r}")
-        else:
-            obs_var = check_positive_float("obs_var", obs_var)
-        self.obs_var = obs_var
+        self.obs_var = check_obs_var(obs_var)
         self.reg_covar = check_positive_float("reg_covar", reg_covar, allow_zero=True)
         self.weights_ridge = check_positive_float("weights_ridge", weights_ridge,
                                                   allow_zero=True)

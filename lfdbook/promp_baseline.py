@@ -89,6 +89,54 @@ def _check_count(name: str, value) -> int:
     return check_positive_int(name, int(value), minimum=2)
 
 
+def check_obs_var(obs_var) -> float | str:
+    """An observation-noise setting: ``"residual"`` or a positive number."""
+    if isinstance(obs_var, str):
+        if obs_var != "residual":
+            raise ValueError(f"obs_var must be 'residual' or a positive number, got "
+                             f"{obs_var!r}")
+        return obs_var
+    return check_positive_float("obs_var", obs_var)
+
+
+def condition_weight_gaussian(mean, cov, n_weights_per_dim: int, obs_t, obs_y,
+                              obs_var) -> tuple[np.ndarray, np.ndarray]:
+    """Condition a ProMP weight Gaussian on all observed points at once (Paraschos et al. 2013).
+
+    Parameters
+    ----------
+    mean, cov
+        Weight mean ``(d_y K,)`` and covariance ``(d_y K, d_y K)``, output dimensions outer (the
+        layout of ``movement_primitives.promp.ProMP``).
+    n_weights_per_dim
+        ``K``.
+    obs_t, obs_y
+        Observed times ``(n,)`` in [0, 1] and values ``(n, d_y)``.
+    obs_var
+        Observation noise variance per output dimension ``(d_y,)``.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        The conditioned mean and covariance (unchanged when ``n = 0``).
+    """
+    mean = np.asarray(mean, float)
+    cov = np.asarray(cov, float)
+    obs_t = np.asarray(obs_t, float).reshape(-1)
+    if len(obs_t) == 0:
+        return mean, cov
+    obs_y = np.asarray(obs_y, float).reshape(len(obs_t), -1)
+    d_y = obs_y.shape[1]
+    h = np.kron(np.eye(d_y), rbf_basis(n_weights_per_dim, obs_t))      # (d n, d K)
+    noise = np.repeat(np.asarray(obs_var, float).reshape(d_y), len(obs_t))  # dims outer
+    s_ht = cov @ h.T
+    gram = h @ s_ht + np.diag(noise)
+    gain = np.linalg.solve(gram, s_ht.T).T                                # S H^T G^-1
+    new_mean = mean + gain @ (obs_y.T.ravel() - h @ mean)
+    new_cov = cov - gain @ s_ht.T
+    return new_mean, 0.5 * (new_cov + new_cov.T)
+
+
 class ContextualProMP:
     """ProMP weights, a GMM over ``[g, w]``, conditioning on ``g`` and on observations.
 
@@ -135,13 +183,7 @@ class ContextualProMP:
             raise ValueError(f"weight_prior must be 'moments' or 'component', got "
                              f"{weight_prior!r}")
         self.weight_prior = weight_prior
-        if isinstance(obs_var, str):
-            if obs_var != "residual":
-                raise ValueError(f"obs_var must be 'residual' or a positive number, got "
-                                 f"{obs_var!r}")
-        else:
-            obs_var = check_positive_float("obs_var", obs_var)
-        self.obs_var = obs_var
+        self.obs_var = check_obs_var(obs_var)
         self.reg_covar = check_positive_float("reg_covar", reg_covar, allow_zero=True)
         self.weights_ridge = check_positive_float("weights_ridge", weights_ridge,
                                                   allow_zero=True)
@@ -282,12 +324,7 @@ class ContextualProMP:
         obs_t, obs_y, query_t = self._check_obs(obs_t, obs_y, query_t)
         mean, cov = self.weight_distribution(context)
         k, d = self.n_weights_per_dim, self.d_y_
-        if len(obs_t):
-            h = np.kron(np.eye(d), rbf_basis(k, obs_t))           # (d n, d K)
-            noise = np.repeat(self._obs_var(), len(obs_t))        # dims outer, points inner
-            s_ht = cov @ h.T
-            gram = h @ s_ht + np.diag(noise)
-            mean = mean + s_ht @ np.linalg.solve(gram, obs_y.T.ravel() - h @ mean)
+        mean, _ = condition_weight_gaussian(mean, cov, k, obs_t, obs_y, self._obs_var())
         return rbf_basis(k, query_t) @ mean.reshape(d, k).T
 
     def conditioned_promp(self, obs_t, obs_y, context) -> ProMP:
