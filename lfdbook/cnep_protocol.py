@@ -147,8 +147,10 @@ def close_mode_pairs(mode_means, t, threshold: float = CLOSE_THRESHOLD) -> list[
     return pairs
 
 
-def make_tests(name: str, n_tests: int = N_TESTS, seed: int | None = None) -> list[ViaPointTest]:
-    """The via-point tests of data set ``name``, drawn on its training set.
+def make_tests(name: str, n_tests: int = N_TESTS, seed: int | None = None, *,
+               split: str = "train") -> list[ViaPointTest]:
+    """The via-point tests of data set ``name``, drawn on its training set (or, with
+    ``split="val"``, on its validation set: the tests baselines and models select sizes on).
 
     Each test picks a pair of modes that come close (uniformly among
     :func:`close_mode_pairs`), then :func:`lfdbook.protocols.via_point_tests` on the training
@@ -175,7 +177,11 @@ def make_tests(name: str, n_tests: int = N_TESTS, seed: int | None = None) -> li
     spec = dataset_spec(name)
     n_tests = check_positive_int("n_tests", n_tests)
     rng = np.random.default_rng(spec.test_seed if seed is None else check_seed(seed))
-    train, _ = cnep_dataset(name)
+    if split not in ("train", "val"):
+        raise ValueError(f"split must be 'train' or 'val', got {split!r}")
+    train, val = cnep_dataset(name)
+    if split == "val":
+        train = val
     means = spec.mode_means(train.t)
     if len(means) == 1:
         return via_point_tests(train, np.concatenate([means, means]), n_tests, rng=rng,

@@ -1,34 +1,49 @@
-"""Regression check of the core models' headline effect on the thesis' bimodal toy.
+"""Regression check of Chapter 4's headline effect: CNEP beats a parameter-matched CNMP on the
+bimodal via-point protocol of Table 4.1.
 
-CNEP-2 and a parameter-matched CNMP train for 15k iterations with the thesis recipe (batch 32,
-n_max = m_max = 10, Adam 3e-4; positional-encoding phase for both, CNEP with one set of context
-times per batch, CNMP per sample: see ``lfdbook.experiments``) in two one-thread processes
-(about a minute).  Measured with ``benchmarks/bimodal_cnep_vs_cnmp.py`` at 15k iterations:
+A reduced version of notebook 04b's bimodal column: one seed, 15k instead of 30k iterations,
+CNEP-2 and the matched CNMP trained by :func:`lfdbook.cnep_experiments.run_grid` exactly as the
+notebook trains them (thesis sizes, the author's recipe, positional-encoding phase, best
+validation weights kept), in two one-thread processes (about a minute).
 
-    seed   CNEP MAD   CNEP routing   CNMP MAD
-    0      0.028      1.00           0.041
-    1      0.025      1.00           0.197
-    2      0.029      1.00           0.149
-
-Seed 0 is CNMP's best of the three, so this test uses seed 1; the bands fail if CNEP stops
-routing by mode, loses its accuracy, or loses its advantage over CNMP.
+Measured on this 2-core machine (the same jobs at 15k iterations with seeds 0, 1, 2): CNEP MAD
+0.023 / 0.030 / 0.034 with routing 1.00 for every seed, CNMP 0.203 / 0.281 / 0.169, so
+CNEP / CNMP = 0.11 to 0.20.  Seed 1 is used here.  The bands fail if CNEP stops routing the two
+modes to different experts, loses its accuracy, or loses its advantage over CNMP.
 """
 
+import numpy as np
 import pytest
 
-from lfdbook.experiments import compare_bimodal
+from lfdbook import cnep_experiments as cx
+
+N_ITERS = 15000
+SEED = 1
+#: Bands from the measurements above: CNEP's worst seed is 0.034, its worst ratio 0.20.
+CNEP_MAX = 0.05
+RATIO_MAX = 0.35
+#: CNEP's error is below CNMP's on at least this fraction of the 50 tests (seed 1: WON).
+WON_MIN = 0.75
 
 
 @pytest.fixture(scope="module")
 def runs():
-    return {r["kind"]: r for r in compare_bimodal(15000, seeds=(1,))}
+    jobs = [{"method": m, "dataset": "bimodal", "n_iters": N_ITERS, "seed": SEED}
+            for m in ("CNEP", "CNMP")]
+    return {r["method"]: r for r in cx.run_grid(jobs, processes=2, cache_dir=None,
+                                                 progress=False)}
 
 
 def test_cnep_routes_the_two_modes_to_different_experts(runs):
     assert runs["CNEP"]["routing"] >= 0.95
+    assert min(runs["CNEP"]["usage"]) > 0
 
 
 def test_cnep_beats_a_parameter_matched_cnmp_on_the_via_point_protocol(runs):
-    cnep, cnmp = runs["CNEP"]["mad"], runs["CNMP"]["mad"]
-    assert cnep < 0.035, cnep
-    assert cnep <= 0.5 * cnmp, (cnep, cnmp)
+    cnep, cnmp = np.mean(runs["CNEP"]["mad"]), np.mean(runs["CNMP"]["mad"])
+    assert abs(runs["CNEP"]["n_params"] - runs["CNMP"]["n_params"]) < 200
+    assert cnep < CNEP_MAX, cnep
+    assert cnep <= RATIO_MAX * cnmp, (cnep, cnmp)
+    # and on most tests, not only on average
+    won = np.mean(np.array(runs["CNEP"]["mad"]) < np.array(runs["CNMP"]["mad"]))
+    assert won >= WON_MIN, won
