@@ -543,13 +543,15 @@ def table_4_3(runs) -> dict:
 
 # -- profiles and the jobs of each table -----------------------------------------------------------
 #: Budgets per profile: network iterations, Stable MP iterations, seeds, and whether the tables
-#: use every data set.  ``full`` is what ``results/`` holds; ``quick`` shows the effects in
-#: minutes; ``smoke`` only runs every cell.
+#: use every data set.  ``full`` is what ``results/`` holds.  ``quick`` runs every step in a
+#: few minutes, at a budget where the networks have not learned the sets yet (4000 iterations:
+#: bimodal CNEP 0.56, CNMP 0.35); the effects need ``full`` (the regression test shows the
+#: bimodal one at 15k).  ``smoke`` only runs every cell.
 CNEP_PROFILES = {
     "smoke": {"n_iters": 150, "stable_iters": 60, "seeds": (0,), "processes": 1,
               "sets_4_2": ("multimodal",), "sets_4_3": ("6_modes",), "sweep": "small"},
     "quick": {"n_iters": 4000, "stable_iters": 800, "seeds": (0,), "processes": 2,
-              "sets_4_2": ("multimodal",), "sets_4_3": ("6_modes",), "sweep": "full"},
+              "sets_4_2": ("multimodal",), "sets_4_3": ("6_modes",), "sweep": "small"},
     "full": {"n_iters": 30000, "stable_iters": STABLE_MP_ITERS, "seeds": (0, 1, 2),
              "processes": 2, "sets_4_2": ("unimodal", "bimodal", "multimodal"),
              "sets_4_3": ("2_modes", "4_modes", "6_modes"), "sweep": "full"},

@@ -26,10 +26,13 @@
 # 4. Table 4.3: 2, 4 or 8 experts on 2, 4 or 6 modes.
 #
 # Under the `full` profile every network trains for 30,000 iterations with 3 seeds (69
-# trainings plus 9 Stable MP fits, about 75 minutes on two cores); trainings are cached under
+# trainings plus 9 Stable MP fits, about 85 minutes on two cores); trainings are cached under
 # `build/cache/cnep`, so `python -m lfdbook.cnep_experiments --profile full` can run them
-# ahead and this notebook then only assembles the tables. `quick` uses one seed, 4,000
-# iterations and only the 4-mode column of Table 4.2 and the 6-mode column of Table 4.3.
+# ahead and this notebook then only assembles the tables (the `full` numbers are in the
+# reproduction report and in the text below). `quick` runs every step with one seed, 4,000
+# iterations, a smaller size sweep for the baselines and only the 4-mode column of Table 4.2
+# and the 6-mode column of Table 4.3: at that budget the networks have **not** learned the sets
+# yet (errors of 0.1-0.6), so read its tables as a dry run, not as results.
 
 # %% tags=["parameters"]
 PROFILE = "quick"
@@ -365,11 +368,62 @@ for name, (holds, evidence) in claims.items():
 # What the `full` numbers say (3 seeds, 30,000 iterations; see the reproduction report for the
 # table beside the thesis'):
 #
-# FULL_FINDINGS
+# * **Unimodal: everything is close, as in the thesis.** From 0.003 (trajectory GMM) to 0.023
+#   (time-input GMR); the networks 0.010-0.012 (thesis: 0.015-0.017 for all methods).
+# * **Bimodal: CNEP beats the matched CNMP by a factor of six** (0.019 ± 0.002 against
+#   0.121 ± 0.032 over seeds; better on 96 % of the tests, Wilcoxon p = 2e-14, Welch over
+#   seeds p = 0.016). CNMP blends the two modes near their crossings; CNEP's gate routes every
+#   validation trajectory to its mode's expert. This is the thesis' effect, larger than in
+#   its table (0.013 against 0.043).
+# * **But CNEP is not the lowest of all methods.** The trajectory GMM is exact on these sets
+#   (see the singular values above), the conditioned ProMP reaches 0.014 on the bimodal set,
+#   and Stable MP 0.014 (bimodal) and 0.024 (multimodal). Stable MP is trained *with the mode
+#   labels* as its skill codes and chooses, at test time, the skill whose rollout passes
+#   closest to the two points; CNEP has to discover the modes. The thesis' 0.312 / 0.096 for
+#   ProMP / GMM-GMR on the bimodal set are not reproduced by properly conditioned baselines.
+# * **Multimodal: CNEP and CNMP are level at our budget** (0.044 ± 0.012 against
+#   0.040 ± 0.005; Welch p = 0.70), not 0.027 against 0.112 as in the thesis; ProMP averages
+#   the four modes (0.268; thesis 0.199). The sorted errors show two kinds of failure: CNEP
+#   sends a few tests to a wrong expert (3 of the 150 seed-test pairs above 0.3) and its median
+#   is a little worse (0.031 against 0.024), while CNMP blends more often (14 pairs above 0.1,
+#   none above 0.3). The budget study shows that this is not fixed
+#   by training longer: over the second half of 90,000 iterations CNEP's current-weights error
+#   swings between 0.014 and 0.075 from one checkpoint to the next (its best checkpoints beat
+#   CNMP's best, 0.022), while CNMP's settles between 0.022 and 0.044. Which expert wins a
+#   test at a crossing is not stable during training, and keeping the weights with the best
+#   random-context validation error does not see it. Selecting weights on validation via-point
+#   tests, or reading out by the observations' likelihood under each expert, are the obvious
+#   next experiments.
+# * **Table 4.2 holds on the multimodal set**: full CNEP beats every variant (ratios 0.49
+#   CNEP-Uni, 0.74 CNEP-UnSpec, 0.50 CNEP-Rec, 0.76 CNEP-MoE; Wilcoxon p <= 4e-5 for each).
+#   Without the batch entropy the gate sends everything to one expert (routing 0.25, chance
+#   for four modes), so CNEP-Uni and CNEP-Rec are a CNMP with a quarter of the query network.
+#   The same order holds on the bimodal set; on the unimodal set all five are equal.
+# * **Table 4.3 holds where modes outnumber experts.** With 6 modes, 4 and 8 experts bring the
+#   error of 2 experts (0.34) down to 0.22 and 0.18 (Welch over seeds p = 0.02 and 0.001;
+#   Wilcoxon p <= 3e-4); with 4 modes, 2 experts are twice as bad as 4. With 2 modes, extra
+#   experts do not help and cost a little at this budget (0.021 with 2, 0.031 and 0.028 with
+#   4 and 8; not significant): each expert sees fewer trajectories per batch. The 6-mode errors
+#   are far above the thesis' 0.03-0.06 for every K: six modes in 156 trajectories is the
+#   hardest set here and 30,000 iterations are a small budget for it.
 
 # %%
 if PROFILE == "full":
-    pass  # FULL_ASSERTS
+    # bands from the full runs (3 seeds, 30k iterations); measured values in the comments
+    def ratio(result, column, key):
+        return result["tests"][column][key]["ratio"]
+
+    uni = [e["mad"] for e in t41["table"] if e["dataset"] == "unimodal"]
+    assert max(uni) - min(uni) < 0.03, uni  # 0.020
+    assert ratio(t41, "bimodal", "CNMP") < 0.4  # 0.16
+    assert t41["tests"]["bimodal"]["CNMP"]["tests_won"] >= 0.8  # 0.96
+    assert 0.6 < ratio(t41, "multimodal", "CNMP") < 1.6  # 1.11: no advantage at this budget
+    assert ratio(t41, "multimodal", "ProMP") < 0.3  # 0.17: ProMP averages four modes
+    assert mean_mad(t41, "GMM-GMR", "multimodal") < 1e-3  # exact on mode + offset sets
+    for other in ("CNEP-Uni", "CNEP-UnSpec", "CNEP-Rec", "CNEP-MoE"):
+        assert ratio(t42, "multimodal", other) < 0.9, other  # 0.49, 0.74, 0.50, 0.76
+    assert ratio(t43, "6_modes", "CNEP-8 vs CNEP-2") < 0.8  # 0.52
+    assert ratio(t43, "6_modes", "CNEP-4 vs CNEP-2") < 0.85  # 0.67
 
 # %% [markdown]
 # ## Saving the results (`full` profile)
@@ -392,13 +446,24 @@ if PROFILE == "full":
 # %% [markdown]
 # ## Summary
 #
-# SUMMARY
+# * One protocol for every method: 50 saved via-point tests per set, scored against the nearest
+#   training demonstration by MAD (the thesis' number) and MSE, sizes chosen on validation
+#   tests, three seeds, one-sided tests.
+# * CNEP's defining effect is real and large where a CNMP blends modes: on the bimodal set it
+#   is six times more accurate than a CNMP of the same size, and its entropy terms and
+#   winner-take-all read-out each matter (Table 4.2); with more modes than experts, more
+#   experts help (Table 4.3).
+# * "CNEP beats every method" does not survive fair baselines on these sets: each mode is a
+#   line in trajectory space, which a trajectory GMM models exactly and a conditioned ProMP
+#   nearly so on two modes; Stable MP, given the mode labels, is as good or better; and on the
+#   four-mode set CNEP's occasional wrong expert choices leave it level with CNMP.
 #
 # ## Exercises
 #
-# 1. Give the bimodal and multimodal sets real within-mode variation (draw each trajectory's
-#    amplitude from $1 \pm 0.1$ and its phase from $\pm 0.05$; `lfdbook.synthetic` shows where)
-#    and re-run the classical baselines. Which of them still solve the set exactly, and why?
+# 1. Give the multimodal set real within-mode variation: copy
+#    `lfdbook.synthetic.multimodal_sinusoids`, which adds only an offset, and scale each
+#    trajectory's amplitude by $1 + 0.1\,\varepsilon$ and shift its phase by $0.05\,\varepsilon'$.
+#    Re-run the classical baselines. Which of them still solve the set exactly, and why?
 # 2. Move the intermediate test point away from where the modes cross (say, to where they are
 #    furthest apart). Which methods' errors change, and what does that say about what the
 #    protocol measures?
