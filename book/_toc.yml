@@ -20,6 +20,12 @@ parts:
       - file: chapters/03_nav
         sections:
           - file: executed/03a_nav_world
+  - caption: Several modes
+    chapters:
+      - file: chapters/04_cnep
+        sections:
+          - file: executed/04a_cnep_from_scratch
+          - file: executed/04b_cnep_benchmarks
   - caption: Periodic skills
     chapters:
       - file: chapters/05_pemp

@@ -22,8 +22,8 @@ SEED = 1
 #: Bands from the measurements above: CNEP's worst seed is 0.034, its worst ratio 0.20.
 CNEP_MAX = 0.05
 RATIO_MAX = 0.35
-#: CNEP's error is below CNMP's on at least this fraction of the 50 tests (seed 1: WON).
-WON_MIN = 0.75
+#: CNEP's error is below CNMP's on at least this fraction of the 50 tests (seed 1: all 50).
+WON_MIN = 0.8
 
 
 @pytest.fixture(scope="module")
