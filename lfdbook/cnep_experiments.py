@@ -167,13 +167,12 @@ def train_job(job: dict, *, progress: bool = False, keep_model: bool = False,
     probabilities of each mode's validation demonstrations every ``gate_every`` iterations.
     """
     job = check_job(job)
-    dataset, method = job["dataset"], job["method"]
-    train, val = cnep_protocol.cnep_dataset(dataset)
-    tests = cnep_protocol.tests_for(dataset)
-    if method == "Stable MP":
-        return _train_stable_mp(job, train, tests, progress=progress, keep_model=keep_model)
-    seed_everything(job["seed"])
-    model = make_model(method, dataset, job.get("n_experts"))
+    dataset = job["dataset"]
+    if job["method"] == "Stable MP":
+        train, _ = cnep_protocol.cnep_dataset(dataset)
+        return _train_stable_mp(job, train, cnep_protocol.tests_for(dataset),
+                                progress=progress, keep_model=keep_model)
+    train, val, tests, model = _job_setup(job)
     is_cnep = isinstance(model, CNEP)
     trace = {"iters": [], "gate": []}
     gate_rng_seed = 11
@@ -208,6 +207,14 @@ def train_job(job: dict, *, progress: bool = False, keep_model: bool = False,
     if keep_model:
         out["model"] = model
     return out
+
+
+def _job_setup(job: dict):
+    """A checked network job's ``(train, val, tests, model)``, the model seeded by the job."""
+    train, val = cnep_protocol.cnep_dataset(job["dataset"])
+    tests = cnep_protocol.tests_for(job["dataset"])
+    seed_everything(job["seed"])
+    return train, val, tests, make_model(job["method"], job["dataset"], job.get("n_experts"))
 
 
 def _train_stable_mp(job, train, tests, *, progress, keep_model) -> dict:
@@ -274,10 +281,7 @@ def budget_curve(job: dict, every: int) -> dict:
     every = check_positive_int("every", every)
     torch.set_num_threads(1)
     dataset = job["dataset"]
-    train, val = cnep_protocol.cnep_dataset(dataset)
-    tests = cnep_protocol.tests_for(dataset)
-    seed_everything(job["seed"])
-    model = make_model(job["method"], dataset, job.get("n_experts"))
+    train, _, tests, model = _job_setup(job)
     curve = {"iters": [], "mad": [], "mse": []}
 
     def evaluate(i, m, history):
@@ -356,7 +360,9 @@ def run_grid(jobs, *, processes: int = 2, cache_dir: str | Path | None = CACHE_D
     processes = check_positive_int("processes", processes)
     args = [(j, None if cache_dir is None else str(cache_dir)) for j in jobs]
     results: list[dict | None] = [None] * len(jobs)
-    bar = _progress(len(jobs), progress)
+    from tqdm.auto import tqdm
+
+    bar = tqdm(total=len(jobs), desc="trainings", unit="run", disable=not progress)
     if processes == 1 or len(jobs) == 1:
         for i, a in enumerate(args):
             results[i] = _worker(a)
@@ -368,24 +374,6 @@ def run_grid(jobs, *, processes: int = 2, cache_dir: str | Path | None = CACHE_D
                 bar.update(1)
     bar.close()
     return results  # type: ignore[return-value]
-
-
-def _progress(total: int, enabled: bool):
-    try:
-        from tqdm.auto import tqdm
-    except ImportError:  # pragma: no cover - tqdm ships with the lock file
-        enabled = False
-    if enabled:
-        return tqdm(total=total, desc="trainings", unit="run")
-
-    class _Null:
-        def update(self, n):
-            pass
-
-        def close(self):
-            pass
-
-    return _Null()
 
 
 # -- the classical baselines ---------------------------------------------------------------------
@@ -479,12 +467,10 @@ def _summarise(methods: dict[str, list[dict]], column: str, rows: list, table: l
             continue
         entry = {"method": name, "dataset": column, "n": len(group)}
         for metric, field in (("nearest_demo_mad", "mad"), ("nearest_demo_mse", "mse")):
-            per_seed = np.array([np.mean(r[field]) for r in group])
-            std = float(per_seed.std(ddof=1)) if len(per_seed) > 1 else 0.0
-            rows.append(ResultRow(name, column, metric, float(per_seed.mean()), std,
-                                  len(per_seed)))
-            entry[field] = float(per_seed.mean())
-            entry[field + "_std"] = std
+            row = ResultRow.over_seeds(name, column, metric, [np.mean(r[field]) for r in group])
+            rows.append(row)
+            entry[field] = row.mean
+            entry[field + "_std"] = row.std
             # the thesis' "±": the spread over the 50 tests (of the seed-averaged errors)
             entry[field + "_test_std"] = float(np.mean([r[field] for r in group], axis=0).std())
         table.append(entry)

@@ -376,12 +376,11 @@ def table_5_1(runs, promps: dict) -> dict:
             entry = {"method": name, "set": set_name, "n": len(group)}
             for metric, field in (("whole_trajectory_error", "full"),
                                   ("unobserved_mse", "unobserved")):
-                per_seed = np.array([np.mean(r[field]) for r in group])
-                std = float(per_seed.std(ddof=1)) if len(per_seed) > 1 else 0.0
-                rows.append(ResultRow(name, set_name, metric, float(per_seed.mean()), std,
-                                      len(per_seed)))
-                entry[metric] = float(per_seed.mean())
-                entry[metric + "_std"] = std
+                row = ResultRow.over_seeds(name, set_name, metric,
+                                           [np.mean(r[field]) for r in group])
+                rows.append(row)
+                entry[metric] = row.mean
+                entry[metric + "_std"] = row.std
             table.append(entry)
         if "PEMP" in methods:
             pemp = [r["unobserved"] for r in methods["PEMP"]]

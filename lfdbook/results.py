@@ -71,6 +71,17 @@ class ResultRow:
         if isinstance(self.n, bool) or not isinstance(self.n, int) or self.n < 1:
             raise ValueError(f"ResultRow.n must be a positive integer, got {self.n!r}")
 
+    @classmethod
+    def over_seeds(cls, method: str, dataset: str, metric: str, values) -> ResultRow:
+        """The row of one number per repetition: their mean, sample std (0 for one) and count."""
+        values = [float(v) for v in values]
+        if not values:
+            raise ValueError(f"no values for {method}/{dataset}/{metric}")
+        mean = math.fsum(values) / len(values)
+        std = (math.sqrt(math.fsum((v - mean) ** 2 for v in values) / (len(values) - 1))
+               if len(values) > 1 else 0.0)
+        return cls(method, dataset, metric, mean, std, len(values))
+
 
 @dataclass
 class ExperimentResult:

@@ -121,3 +121,14 @@ def test_rows_without_a_thesis_number_are_listed_under_their_experiment():
     assert "Further rows of this experiment" in section
     assert "| PEMP | simple | `unobserved_mse` | 0.021 ± 0.001 (n=3) |" in section
     assert "Further rows" not in page.split("## Table 5.1")[0]
+
+
+def test_a_row_over_seeds_has_their_mean_sample_std_and_count():
+    from lfdbook.results import ResultRow
+
+    row = ResultRow.over_seeds("CNEP", "bimodal", "nearest_demo_mad", [0.02, 0.06])
+    assert (row.mean, row.n) == (pytest.approx(0.04), 2)
+    assert row.std == pytest.approx(0.02 * 2**0.5)
+    assert ResultRow.over_seeds("ProMP", "bimodal", "nearest_demo_mad", [0.3]).std == 0.0
+    with pytest.raises(ValueError, match="no values"):
+        ResultRow.over_seeds("ProMP", "bimodal", "nearest_demo_mad", [])
