@@ -63,6 +63,21 @@ def gaussian_nll(mean: torch.Tensor, std: torch.Tensor, y: torch.Tensor) -> torc
     return 0.5 * LOG_2PI + torch.log(std) + 0.5 * ((y - mean) / std) ** 2
 
 
+def beta_nll(mean: torch.Tensor, std: torch.Tensor, y: torch.Tensor,
+             beta: float) -> torch.Tensor:
+    """Elementwise Gaussian NLL weighted by ``stopgrad(std) ** (2 beta)`` (Seitzer et al. 2022).
+
+    ``beta = 0`` is the plain NLL.  With the plain NLL the mean's gradient at a target is
+    ``(mean - y) / std**2``: targets the network already predicts with a tiny ``std`` (the
+    constant stretches of a demonstration) get gradients thousands of times larger than the
+    uncertain ones, and the shared layers learn the hard parts very slowly.  ``beta = 1`` gives
+    every target the mean gradient of the squared error; the std is still fitted (its optimum
+    per target is unchanged).
+    """
+    nll = gaussian_nll(mean, std, y)
+    return nll if beta == 0 else nll * std.detach() ** (2.0 * beta)
+
+
 def masked_target_mean(values: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     """Average ``values`` (..., M, D) over valid targets (mask (B, M)) and output dims.
 
@@ -253,12 +268,21 @@ class CNMP(ConditionalCore):
     phase
         Time features; :class:`LinearPhase` (default) or a
         :class:`lfdbook.pemp.PositionalEncoding` (that is PEMP).
+    nll_beta
+        0 (default, the thesis' loss) trains on the Gaussian NLL; a value in (0, 1] weights
+        it by the detached ``std ** (2 nll_beta)`` (:func:`beta_nll`), for demonstrations
+        with long exactly repeated stretches (Chapter 5b/5c).
     """
 
     def __init__(self, d_y: int = 1, d_gamma: int = 0, encoder_widths=(128, 128),
                  latent_dim: int = 128, decoder_widths=(128, 128), std_floor: float = 1e-4,
-                 phase: nn.Module | None = None):
+                 phase: nn.Module | None = None, nll_beta: float = 0.0):
         super().__init__(d_y, d_gamma, encoder_widths, latent_dim, std_floor, phase)
+        if isinstance(nll_beta, bool) or not isinstance(nll_beta, int | float):
+            raise TypeError(f"nll_beta must be a number in [0, 1], got {nll_beta!r}")
+        if not 0.0 <= float(nll_beta) <= 1.0:
+            raise ValueError(f"nll_beta must lie in [0, 1], got {nll_beta}")
+        self.nll_beta = float(nll_beta)
         self.decoder_widths = check_widths("decoder_widths", decoder_widths)
         self.decoder = mlp(self.latent_dim + self.d_phase + self.d_gamma, self.decoder_widths,
                            2 * self.d_y)
@@ -272,6 +296,12 @@ class CNMP(ConditionalCore):
         """Gaussian NLL averaged over each sample's valid targets and dims, then the batch."""
         mean, std = self(batch.obs_t, batch.obs_y, batch.obs_mask, batch.query_t,
                          batch.obs_gamma, batch.query_gamma)
+        if self.nll_beta:
+            total = masked_target_mean(beta_nll(mean, std, batch.query_y, self.nll_beta),
+                                       batch.query_mask).mean()
+            nll = masked_target_mean(gaussian_nll(mean.detach(), std.detach(), batch.query_y),
+                                     batch.query_mask).mean()
+            return total, {"nll": float(nll)}
         nll = masked_target_mean(gaussian_nll(mean, std, batch.query_y), batch.query_mask)
         total = nll.mean()
         return total, {"nll": float(total.detach())}
@@ -310,8 +340,11 @@ class CNMP(ConditionalCore):
         return Prediction(self._to_numpy(mean, single), self._to_numpy(std, single))
 
     def config(self) -> dict:
-        return {"class": "CNMP", **self._base_config(),
-                "decoder_widths": list(self.decoder_widths)}
+        cfg = {"class": "CNMP", **self._base_config(),
+               "decoder_widths": list(self.decoder_widths)}
+        if self.nll_beta:  # absent (0) in the configs written before it existed
+            cfg["nll_beta"] = self.nll_beta
+        return cfg
 
 
 class FFNN(nn.Module):

@@ -68,9 +68,10 @@ class PEMP(CNMP):
 
     def __init__(self, d_y: int = 1, d_gamma: int = 0, encoder_widths=(256, 256),
                  latent_dim: int = 256, decoder_widths=(256, 256), std_floor: float = 1e-4,
-                 pe_dim: int = 27, pe_scale: float = 0.2 * 1199, pe_base: float = 10000.0):
+                 pe_dim: int = 27, pe_scale: float = 0.2 * 1199, pe_base: float = 10000.0,
+                 nll_beta: float = 0.0):
         super().__init__(d_y, d_gamma, encoder_widths, latent_dim, decoder_widths, std_floor,
-                         phase=PositionalEncoding(pe_dim, pe_scale, pe_base))
+                         phase=PositionalEncoding(pe_dim, pe_scale, pe_base), nll_beta=nll_beta)
 
     def config(self) -> dict:
         cfg = super().config()

@@ -211,3 +211,35 @@ def test_predict_with_context():
     b = model.predict([0.2], [[0.1]], [0.5, 0.7], obs_context=[[1.0, 2.0]],
                       query_context=[[1.0, 2.0], [1.0, 2.0]])
     np.testing.assert_allclose(a.mean, b.mean, atol=1e-6)
+
+
+def test_beta_nll_gradients_and_config_round_trip(tmp_path):
+    from lfdbook.cnp import beta_nll
+    from lfdbook.training import build_model, load_model, save_checkpoint
+
+    y = torch.tensor([0.0, 0.0])
+    mean = torch.tensor([1.0, 1.0], requires_grad=True)
+    std = torch.tensor([0.01, 1.0])
+    # beta = 0 is the NLL: the mean's gradient is (mean - y) / std^2, 10^4 times larger for
+    # the confident target; beta = 1 gives both the squared error's gradient (mean - y)
+    torch.testing.assert_close(beta_nll(mean, std, y, 0.0), gaussian_nll(mean, std, y))
+    beta_nll(mean, std, y, 0.0).sum().backward()
+    torch.testing.assert_close(mean.grad, torch.tensor([1e4, 1.0]))
+    mean.grad = None
+    beta_nll(mean, std, y, 1.0).sum().backward()
+    torch.testing.assert_close(mean.grad, torch.tensor([1.0, 1.0]))
+    # the std's optimum is unchanged: d/dstd at std = |mean - y| is zero for any beta
+    s = torch.tensor([1.0], requires_grad=True)
+    beta_nll(torch.tensor([1.0]), s, torch.tensor([0.0]), 1.0).sum().backward()
+    assert abs(float(s.grad)) < 1e-6
+
+    model = PEMP(d_y=2, d_gamma=1, encoder_widths=(8,), latent_dim=8, decoder_widths=(8,),
+                 nll_beta=0.5)
+    assert build_model(model.config()).nll_beta == 0.5
+    path = save_checkpoint(tmp_path / "m", model)
+    assert load_model(path).nll_beta == 0.5
+    assert "nll_beta" not in CNMP().config()  # old configs stay valid
+    with pytest.raises(ValueError, match="nll_beta"):
+        CNMP(nll_beta=2.0)
+    with pytest.raises(TypeError, match="nll_beta"):
+        CNMP(nll_beta="1")
