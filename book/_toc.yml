@@ -31,6 +31,8 @@ parts:
       - file: chapters/05_pemp
         sections:
           - file: executed/05a_pemp_from_scratch
+          - file: executed/05b_adroit_hammer
+          - file: executed/05c_ur10_bottle
   - caption: Results
     chapters:
       - file: report
