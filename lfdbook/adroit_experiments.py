@@ -208,14 +208,27 @@ def summarise(rollouts: list[adroit.Rollout], planned_strikes) -> dict:
             "held_fraction": np.array([r.held_fraction for r in rollouts])}
 
 
-def depth_test(a, b) -> float:
-    """One-sided Mann-Whitney U p-value that depths ``a`` are larger than ``b``."""
+def depth_test(a, b) -> dict:
+    """Are depths ``a`` larger than ``b``?  Two one-sided tests over the rollouts.
+
+    ``welch_p`` (Welch's t-test on the means) is the one the claims use: the mean depth is
+    what "drives the nail deeper" means.  ``mannwhitney_p`` (ranks) is reported beside it, and
+    shows why it cannot be the criterion here: when both drive the nail home, sub-millimetre
+    differences in where it stops decide every rank.
+    """
     from scipy import stats
 
     a, b = np.asarray(a, float), np.asarray(b, float)
-    if np.allclose(a, a[0]) and np.allclose(b, b[0]) and np.isclose(a[0], b[0]):
-        return 1.0
-    return float(stats.mannwhitneyu(a, b, alternative="greater").pvalue)
+    out = {"difference": float(a.mean() - b.mean()), "welch_p": 1.0, "mannwhitney_p": 1.0}
+    if np.ptp(np.concatenate([a, b])) < 1e-12:
+        return out  # identical constants: no evidence either way
+    if a.std() + b.std() > 0:
+        out["welch_p"] = float(stats.ttest_ind(a, b, equal_var=False,
+                                               alternative="greater").pvalue)
+    elif a[0] > b[0]:
+        out["welch_p"] = 0.0
+    out["mannwhitney_p"] = float(stats.mannwhitneyu(a, b, alternative="greater").pvalue)
+    return out
 
 
 METRICS = ("depth", "max_depth", "success", "strikes", "strike_error", "held", "held_fraction")

@@ -249,16 +249,15 @@ trained = {seed: {kind: ax.train_network(kind, train, n_iters=cfg["n_iters"], se
                   for kind in ("CNMP", "PEMP")} for seed in cfg["seeds"]}
 for seed, runs in trained.items():
     for kind, r in runs.items():
-        loss = np.asarray(r["history"].loss)
+        nll = np.asarray(r["history"].parts["nll"])  # the plain NLL, logged beside the loss
         print(f"seed {seed} {kind}: {r['n_iters']} iterations in {r['wall_s']:.0f} s, "
-              f"training loss {loss[:5].mean():.4f} -> {loss[-5:].mean():.4f}")
+              f"training NLL {nll[:5].mean():.2f} -> {nll[-5:].mean():.2f}")
 
 fig, a = plt.subplots(figsize=(7, 3))
 for kind, r in trained[cfg["seeds"][0]].items():
-    a.plot(r["history"].iters, r["history"].loss, label=kind, lw=0.8)
+    a.plot(r["history"].iters, r["history"].parts["nll"], label=kind, lw=0.8)
 a.set_xlabel("iteration")
-a.set_ylabel("training loss (beta-NLL)")
-a.set_yscale("symlog", linthresh=1e-3)
+a.set_ylabel("training NLL (per target and joint)")
 a.legend()
 plt.show()
 
@@ -287,7 +286,8 @@ for seed in cfg["seeds"]:
                                                                 strict=True)]
         val_mse.setdefault(name, []).append(float(np.mean(err)))
 for name, v in val_mse.items():
-    print(f"{name:6s} validation action MSE {np.mean(v):.4f}  (per seed {np.round(v, 4)})")
+    print(f"{name:6s} validation action MSE {np.mean(v):.2e}  (per seed "
+          f"{', '.join(f'{x:.2e}' for x in v)})")
 
 i = int(np.argmax(val.labels))  # a 6-strike validation demonstration
 fig, axes = plt.subplots(1, 2, figsize=(12, 3), sharex=True)
@@ -335,19 +335,22 @@ for name in names:
           f"{pooled(name, 'held').mean():13.2f} {pooled(name, 'held_fraction').mean():18.2f}")
 
 # %% [markdown]
-# Does PEMP drive the nail deeper? A one-sided Mann-Whitney U test on the final depths of all
-# rollouts (the depths pile up at the fully driven value, so a rank test suits them better
-# than a t-test), and the same per training seed.
+# Does PEMP drive the nail deeper? One-sided Welch t-tests on the mean final depth over all
+# rollouts, and per training seed. A rank test (Mann-Whitney U) is printed beside it: when
+# both models drive the nail home, sub-millimetre differences in where it stops decide every
+# rank, so a tiny rank p-value can sit next to a *lower* mean depth.
 
 # %%
 tests = {}
 for other in ("CNMP", "ProMP"):
-    p_all = ax.depth_test(pooled("PEMP", "depth"), pooled(other, "depth"))
-    per_seed = [ax.depth_test(s["PEMP"]["depth"], s[other]["depth"]) for s in summaries]
-    tests[other] = p_all
-    print(f"PEMP deeper than {other}: mean {pooled('PEMP', 'depth').mean() * 100:.2f} vs "
-          f"{pooled(other, 'depth').mean() * 100:.2f} cm, p = {p_all:.2g} over "
-          f"{len(pooled('PEMP', 'depth'))} rollouts; per seed {np.round(per_seed, 4)}")
+    t = ax.depth_test(pooled("PEMP", "depth"), pooled(other, "depth"))
+    per_seed = [ax.depth_test(s["PEMP"]["depth"], s[other]["depth"])["welch_p"]
+                for s in summaries]
+    tests[other] = t["welch_p"]
+    print(f"PEMP deeper than {other}? mean {pooled('PEMP', 'depth').mean() * 100:.2f} vs "
+          f"{pooled(other, 'depth').mean() * 100:.2f} cm over {len(pooled('PEMP', 'depth'))} "
+          f"rollouts: Welch p = {t['welch_p']:.2g} (per seed {np.round(per_seed, 4)}); "
+          f"Mann-Whitney p = {t['mannwhitney_p']:.2g}")
 
 fig, axes = plt.subplots(1, 2, figsize=(12, 3.5))
 axes[0].boxplot([pooled(n, "depth") * 100 for n in names], tick_labels=names)
@@ -410,7 +413,8 @@ for text, ok in claim_parts.items():
 # ## In 3-D (Figure 5.5)
 #
 # One test episode (the first with 5 strikes) for each model, animated in meshcat from the
-# recorded joint positions (every second step). Drag to orbit; *Controls → Animations* replays.
+# recorded joint positions (every fourth step, in real time). Drag to orbit;
+# *Controls → Animations* replays.
 
 # %%
 pick = int(np.flatnonzero(episodes[seed0]["strikes"] == 5)[0]) \
@@ -419,7 +423,9 @@ for name in names:
     r = rollouts[seed0][name][pick]
     print(f"{name}: seed {r.seed}, depth {r.final_depth * 100:.1f} cm, {r.strikes} strikes, "
           f"{'holds' if r.held else 'has lost'} the hammer at the end")
-    scene = scene_from_mujoco(env.unwrapped.model, r.qpos[::2], fps=50,
+for name in ax.METHODS:  # each page is ~1.8 MB (the hand's meshes), so the expert is left out
+    r = rollouts[seed0][name][pick]
+    scene = scene_from_mujoco(env.unwrapped.model, r.qpos[::4], fps=25,
                               camera_position=(0.45, -0.9, 0.55),
                               title=f"Adroit Hammer: {name} rollout")
     display(scene)
@@ -470,7 +476,7 @@ if PROFILE == "full":
     rows.append(ResultRow("expert", adroit.ENV_ID, "heldout_success", expert_success, 0.0,
                           n_check * len(adroit.STRIKES)))
     for other in ("CNMP", "ProMP"):
-        rows.append(ResultRow(f"PEMP vs {other}", adroit.ENV_ID, "depth_mannwhitney_p",
+        rows.append(ResultRow(f"PEMP vs {other}", adroit.ENV_ID, "depth_welch_p",
                               tests[other], 0.0, len(pooled("PEMP", "depth"))))
     rows.append(ResultRow("PEMP", adroit.ENV_ID, "max_nail_depth",
                           float(pooled("PEMP", "max_depth").mean()), 0.0,

@@ -100,10 +100,18 @@ def test_networks_plan_finite_trajectories_of_the_right_shape(env):
 
 
 def test_depth_test_and_summary_on_hand_made_cases():
-    deep, shallow = np.full(20, 0.08), np.linspace(0.0, 0.03, 20)
-    assert ax.depth_test(deep, shallow) < 1e-6
-    assert ax.depth_test(shallow, deep) > 0.99
-    assert ax.depth_test(deep, deep) == 1.0
+    deep, shallow = 0.08 + np.linspace(0, 1e-3, 20), np.linspace(0.0, 0.03, 20)
+    assert ax.depth_test(deep, shallow)["welch_p"] < 1e-6
+    assert ax.depth_test(shallow, deep)["welch_p"] > 0.99
+    same = np.full(20, 0.08)
+    assert ax.depth_test(same, same) == {"difference": 0.0, "welch_p": 1.0,
+                                         "mannwhitney_p": 1.0}
+    # home slightly further in most rollouts but short in a few: ranks say "deeper", the
+    # mean does not (the case of PEMP against ProMP in the full run)
+    mostly = np.r_[np.full(18, 0.0820), 0.02, 0.03]
+    steady = np.full(20, 0.0817) + np.linspace(0, 1e-5, 20)
+    t = ax.depth_test(mostly, steady)
+    assert t["difference"] < 0 and t["welch_p"] > 0.5 and t["mannwhitney_p"] < 0.05
     fake = [adroit.Rollout(0, 0.2, np.array([0.0, d]), d > 0.07, d > 0.07, s, np.arange(s),
                            h, float(h), np.zeros((2, 33)), np.zeros((200, 26)),
                            np.zeros((2, 46)))
