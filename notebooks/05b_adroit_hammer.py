@@ -237,7 +237,8 @@ plt.show()
 # * **PEMP's frequency scale.** The author encoded the step index times 0.2, which suits
 #   1200-step trajectories with at most 5 cycles. Here a 6-strike swing repeats every 18 steps,
 #   faster than that encoding's fastest column (a period of 31 steps), so the step index is
-#   scaled by 1.0 (fastest period 6 steps).
+#   scaled by 1.0 (fastest period 6 steps). The `full` run measures both: with 0.2 PEMP learns
+#   the swing almost as well, but holds the hammer to the end in about half as many episodes.
 
 # %%
 promp_fit = ax.fit_promp(train, val, cfg["counts"], seed=SEED)
@@ -410,6 +411,28 @@ for text, ok in claim_parts.items():
     print(f"{'holds' if ok else 'fails'}: {text}")
 
 # %% [markdown]
+# What the `full` run (three training seeds, 60 test episodes each) found, in words; the
+# numbers are printed above whenever the notebook runs:
+#
+# * **PEMP** drives the nail home in about nine episodes out of ten and still holds the hammer
+#   at the end in about four out of five; its strike count follows the planned one to within
+#   about one. Its finger closure takes one step, like the expert's.
+# * **CNMP** keeps the hammer in about 70 % of the episodes but never finishes the nail (about
+#   6 cm on average): its swing is nearly flat, and instead of striking it presses against the
+#   nail head and chatters (about 11 contacts per episode against 4-5 planned). That is the
+#   thesis' CNMP.
+# * **ProMP** drives the nail home in every episode and has lost the hammer at the end of every
+#   one, as in the thesis. Its basis functions smooth the one-step finger closure into a ramp
+#   of about 7 steps, the kind of closure that made the expert itself drop the hammer.
+# * **"PEMP drives the nail deepest" does not hold against ProMP here.** In this environment
+#   the first strike drives the nail almost all the way (the expert's depth curve above), so
+#   ProMP's one strike is enough and its mean depth is a little higher than PEMP's (about 8.2
+#   against 8.0 cm; PEMP's shortfall is its few failed episodes). PEMP beats ProMP on keeping the
+#   hammer and on the rhythm, not on depth. The thesis' nail stopped at about 4 cm, so there
+#   the later strikes mattered; its demonstrations were snippets of a learned policy, ours a
+#   scripted expert whose first swing already pushes the nail home.
+
+# %% [markdown]
 # ## In 3-D (Figure 5.5)
 #
 # One test episode (the first with 5 strikes) for each model, animated in meshcat from the
@@ -498,7 +521,12 @@ if PROFILE == "full":
 #   and a cosine swing of wrist and arm yaw succeed on held-out seeds for every strike count.
 #   In this environment the first strike does most of the work.
 # * The three models see the same demonstrations and the same context and are executed the
-#   same way. The tables above, not the thesis' pictures, say which of them hammers.
+#   same way, and every measure comes from the simulator. PEMP is the only one that both
+#   drives the nail and keeps the hammer in most episodes; CNMP keeps the hammer but does not
+#   swing; ProMP drives the nail with its first strike and then loses the hammer.
+# * Two changes to the thesis' recipe were needed and are measured in the `full` profile: the
+#   $\beta$-NLL instead of the plain NLL (joints that hold still drown the swing otherwise),
+#   and a faster positional encoding for 200-step episodes.
 #
 # ## Exercises
 #
