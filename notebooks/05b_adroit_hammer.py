@@ -484,6 +484,11 @@ if PROFILE != "smoke":
     assert measured.min() >= 2 and measured.max() >= 6, (measured.min(), measured.max())
     report = {name: {m: float(pooled(name, m).mean()) for m in ax.METRICS} for name in names}
     print({n: round(v["depth"], 4) for n, v in report.items()})
+    # effects that held in both the quick and the full run (quick: depth 6.8 vs 0.0 cm, p 8e-24;
+    # full: 8.0 vs 5.8 cm, p 4e-41; ProMP lost the hammer in every rollout of both)
+    assert tests["CNMP"] < 1e-3, tests
+    assert claims["ProMP loses the grasp"] > 0.8, claims
+    assert claims["PEMP strike-count error"] < claims["CNMP strike-count error"], claims
 
 # %% [markdown]
 # ## Saving the results (`full` profile)

@@ -197,7 +197,8 @@ def test_saved_tests_equal_regenerated_and_lie_on_the_training_set(name):
     for test in tests:
         idx = np.searchsorted(train.t, test.obs_t)
         np.testing.assert_array_equal(train.t[idx], test.obs_t)
-        np.testing.assert_array_equal(train.Y[test.demo, idx], test.obs_y)  # on a demonstration
+        # on a demonstration (to rounding: numpy's sin may differ by an ulp between CPUs)
+        np.testing.assert_allclose(train.Y[test.demo, idx], test.obs_y, rtol=0, atol=1e-12)
         assert idx[1] == train.n_steps - 1 and 0.05 < test.obs_t[0] < 0.95
         if len(means) > 1:  # its own mode is within the threshold of another one there
             own = train.labels[test.demo]
