@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import numbers
 import warnings
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
@@ -360,8 +360,3 @@ def record_demonstrations(n_per_count: int = 10, *, seed: int = 0,
     planned = np.array(plans)
     return DemoSet(np.stack([r.actions for r in runs]), np.stack([r.observations for r in runs]),
                    planned, heights, context_of(planned, heights), runs)
-
-
-def expert_params_dict() -> dict:
-    """The tuned expert's settings, for printing in the notebook."""
-    return asdict(ExpertParams())

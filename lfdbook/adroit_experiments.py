@@ -21,10 +21,8 @@ import numpy as np
 
 from lfdbook import adroit
 from lfdbook.checks import check_positive_int
-from lfdbook.cnp import CNMP
 from lfdbook.demos import Demonstrations
-from lfdbook.pemp import PEMP, step_index_scale
-from lfdbook.pemp_experiments import PERIODIC_PE_DIM
+from lfdbook.pemp_experiments import make_periodic_model
 from lfdbook.promp_baseline import ContextualProMP
 from lfdbook.results import ResultRow
 from lfdbook.seeding import check_seed, seed_everything
@@ -32,13 +30,12 @@ from lfdbook.training import cosine_schedule, fit
 
 METHODS = ("ProMP", "CNMP", "PEMP")
 
-#: Network sizes and training recipe (both networks alike).  ``nll_beta = 1``: the
+#: Loss and training recipe (both networks alike, thesis sizes).  ``NLL_BETA = 1``: the
 #: demonstrations hold most joints constant for long stretches, and with the plain NLL those
 #: confident targets swamp the gradient so that neither network learns the swing (measured:
 #: PEMP's swing-phase RMSE 0.45 with the plain NLL against 0.05 with beta = 1 after 3000
 #: iterations; see :func:`lfdbook.cnp.beta_nll` and the notebook).
-NETWORK = {"encoder_widths": (256, 256), "latent_dim": 256, "decoder_widths": (256, 256),
-           "nll_beta": 1.0}
+NLL_BETA = 1.0
 RECIPE = {"batch_size": 32, "n_max": 5, "m_max": 100, "lr": 1e-3}
 
 #: Frequency scale of PEMP's encoding per step.  The author's 0.2 suits 1200-step
@@ -70,26 +67,19 @@ def demonstrations_of(demo_set: adroit.DemoSet) -> Demonstrations:
                           labels=demo_set.strikes_planned.astype(int))
 
 
-def make_network(kind: str, pe_freq_scale: float = PE_FREQ_SCALE, nll_beta: float | None = None):
+def make_network(kind: str, pe_freq_scale: float = PE_FREQ_SCALE, nll_beta: float = NLL_BETA):
     """A CNMP (linear time) or a PEMP (encoded step index), 26 outputs, 2 task parameters."""
-    sizes = dict(d_y=adroit.N_ACTIONS, d_gamma=2, **NETWORK)
-    if nll_beta is not None:
-        sizes["nll_beta"] = nll_beta
-    if kind == "PEMP":
-        return PEMP(**sizes, pe_dim=PERIODIC_PE_DIM,
-                    pe_scale=step_index_scale(adroit.N_STEPS, pe_freq_scale))
-    if kind == "CNMP":
-        return CNMP(**sizes)
-    raise ValueError(f"kind must be 'CNMP' or 'PEMP', got {kind!r}")
+    return make_periodic_model(kind, "thesis", adroit.N_STEPS, d_y=adroit.N_ACTIONS, d_gamma=2,
+                               freq_scale=pe_freq_scale, nll_beta=nll_beta)
 
 
 def train_network(kind: str, train: Demonstrations, *, n_iters: int, seed: int = 0,
-                  pe_freq_scale: float = PE_FREQ_SCALE, nll_beta: float | None = None,
+                  pe_freq_scale: float = PE_FREQ_SCALE, nll_beta: float = NLL_BETA,
                   progress: bool = False) -> dict:
     """Train one CNMP or PEMP on the hammering actions; returns model, history and time.
 
     Adam with :data:`RECIPE` and a cosine-decayed learning rate; ``nll_beta`` overrides
-    :data:`NETWORK`'s (0 is the thesis' plain NLL).
+    :data:`NLL_BETA` (0 is the thesis' plain NLL).
     """
     n_iters = check_positive_int("n_iters", n_iters)
     seed_everything(check_seed(seed))

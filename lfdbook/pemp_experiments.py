@@ -121,14 +121,22 @@ def periodic_setup(set_name: str = "simple", *, n_demos: int = 200, n_steps: int
     return PeriodicSetup(set_name, train, test, tests, fit_part, val, val_tests)
 
 
-def make_periodic_model(kind: str, size: str = "thesis", n_steps: int = 1200):
-    """PEMP (positional encoding of the step index) or CNMP (linear time), both with g."""
+def make_periodic_model(kind: str, size: str = "thesis", n_steps: int = 1200, *, d_y: int = 1,
+                        d_gamma: int = 1, freq_scale: float = 0.2, nll_beta: float = 0.0):
+    """PEMP (positional encoding of the step index) or CNMP (linear time), both with g.
+
+    The defaults are Section 5.3.1's (one output, the frequency context, the author's 0.2
+    scale, the plain NLL); Chapters 5b and 5c change ``d_y``, ``d_gamma``, ``freq_scale`` and
+    ``nll_beta`` (:func:`lfdbook.cnp.beta_nll`).
+    """
     if size not in MODEL_SIZES:
         raise ValueError(f"size must be one of {sorted(MODEL_SIZES)}, got {size!r}")
     enc, latent, dec = MODEL_SIZES[size]
-    sizes = dict(d_y=1, d_gamma=1, encoder_widths=enc, latent_dim=latent, decoder_widths=dec)
+    sizes = dict(d_y=check_positive_int("d_y", d_y), d_gamma=d_gamma, encoder_widths=enc,
+                 latent_dim=latent, decoder_widths=dec, nll_beta=nll_beta)
     if kind == "PEMP":
-        return PEMP(**sizes, pe_dim=PERIODIC_PE_DIM, pe_scale=step_index_scale(n_steps))
+        return PEMP(**sizes, pe_dim=PERIODIC_PE_DIM,
+                    pe_scale=step_index_scale(n_steps, freq_scale))
     if kind == "CNMP":
         return CNMP(**sizes)
     raise ValueError(f"kind must be 'PEMP' or 'CNMP', got {kind!r}")

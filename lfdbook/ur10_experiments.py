@@ -27,10 +27,8 @@ import numpy as np
 
 from lfdbook import ur10
 from lfdbook.checks import check_positive_int
-from lfdbook.cnp import CNMP
 from lfdbook.demos import Demonstrations, Normaliser
-from lfdbook.pemp import PEMP, step_index_scale
-from lfdbook.pemp_experiments import MODEL_SIZES, PERIODIC_PE_DIM
+from lfdbook.pemp_experiments import make_periodic_model
 from lfdbook.seeding import check_seed, seed_everything
 from lfdbook.training import cosine_schedule, fit
 
@@ -132,16 +130,7 @@ def make_ur10_model(kind: str, size: str = "medium", n_steps: int = 400, d_y: in
     ``nll_beta`` selects the loss (:func:`lfdbook.cnp.beta_nll`): 0 is the thesis' Gaussian
     NLL, 1 (default, :data:`NLL_BETA`) the beta-NLL of Seitzer et al. (2022).
     """
-    if size not in MODEL_SIZES:
-        raise ValueError(f"size must be one of {sorted(MODEL_SIZES)}, got {size!r}")
-    enc, latent, dec = MODEL_SIZES[size]
-    sizes = dict(d_y=check_positive_int("d_y", d_y), d_gamma=1, encoder_widths=enc,
-                 latent_dim=latent, decoder_widths=dec, nll_beta=nll_beta)
-    if kind == "PEMP":
-        return PEMP(**sizes, pe_dim=PERIODIC_PE_DIM, pe_scale=step_index_scale(n_steps))
-    if kind == "CNMP":
-        return CNMP(**sizes)
-    raise ValueError(f"kind must be 'PEMP' or 'CNMP', got {kind!r}")
+    return make_periodic_model(kind, size, n_steps, d_y=d_y, nll_beta=nll_beta)
 
 
 def train_ur10(kind: str, data: UR10Dataset, *, n_iters: int, size: str = "medium",
