@@ -102,10 +102,30 @@ class LinearPhase(nn.Module):
         return {"kind": "linear"}
 
 
+class NoPhase(nn.Module):
+    """No time input at all (zero features): the model sees only its task parameters.
+
+    For CNPs whose input is not time, e.g. the navigation local controller (thesis Section
+    3.2.2), whose input X (the relative goal) and task parameter gamma(X) (the relative
+    pedestrians) both travel in ``gamma``; the times given to the model are then ignored (they
+    must still lie in [0, 1]).
+    """
+
+    out_dim = 0
+
+    def forward(self, t: torch.Tensor) -> torch.Tensor:
+        return t[..., :0]
+
+    def config(self) -> dict:
+        return {"kind": "none"}
+
+
 def make_phase(config: dict | None) -> nn.Module:
     """Rebuild a phase module from its :meth:`config` (used when loading checkpoints)."""
     if config is None or config.get("kind") == "linear":
         return LinearPhase()
+    if config.get("kind") == "none":
+        return NoPhase()
     if config.get("kind") == "positional":
         from lfdbook.pemp import PositionalEncoding
 
@@ -162,6 +182,9 @@ class ConditionalCore(nn.Module):
         self.std_floor = check_positive_float("std_floor", std_floor)
         self.phase = phase if phase is not None else LinearPhase()
         self.d_phase = int(self.phase.out_dim)
+        if self.d_phase + self.d_gamma == 0:
+            raise ValueError("a model without a phase (NoPhase) needs task parameters: "
+                             "d_gamma must be at least 1")
         self.encoder = mlp(self.d_phase + self.d_gamma + self.d_y, self.encoder_widths,
                            self.latent_dim)
 

@@ -243,3 +243,28 @@ def test_beta_nll_gradients_and_config_round_trip(tmp_path):
         CNMP(nll_beta=2.0)
     with pytest.raises(TypeError, match="nll_beta"):
         CNMP(nll_beta="1")
+
+
+def test_no_phase_model_ignores_times_and_round_trips(tmp_path):
+    """NoPhase: the CNP sees only gamma (the navigation local controller's form)."""
+    from lfdbook.cnp import NoPhase
+    from lfdbook.training import load_model, save_checkpoint
+
+    torch.manual_seed(0)
+    model = CNMP(d_y=2, d_gamma=3, encoder_widths=(16,), latent_dim=8, decoder_widths=(16,),
+                 phase=NoPhase())
+    assert model.d_phase == 0 and model.encoder[0].in_features == 3 + 2
+    obs_y = np.array([[0.1, 0.2]])
+    ctx_obs = np.array([[0.0, 1.0, 2.0]])
+    ctx_q = np.array([[0.5, -1.0, 0.3], [1.0, 0.0, 0.0]])
+    a = model.predict([0.0], obs_y, [0.0, 0.0], obs_context=ctx_obs, query_context=ctx_q)
+    b = model.predict([0.9], obs_y, [0.3, 1.0], obs_context=ctx_obs, query_context=ctx_q)
+    np.testing.assert_array_equal(a.mean, b.mean)
+    assert not np.allclose(a.mean[0], a.mean[1])
+    path = save_checkpoint(tmp_path / "nophase", model)
+    again = load_model(path)
+    assert isinstance(again.phase, NoPhase)
+    c = again.predict([0.0], obs_y, [0.0, 0.0], obs_context=ctx_obs, query_context=ctx_q)
+    np.testing.assert_array_equal(a.mean, c.mean)
+    with pytest.raises(ValueError, match="d_gamma"):
+        CNMP(d_y=2, d_gamma=0, phase=NoPhase())
