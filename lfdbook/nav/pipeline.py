@@ -1,0 +1,266 @@
+"""The complete data-driven navigation system of thesis Section 3.2 as one controller.
+
+Figure 3.1 of the thesis wires four modules together; :class:`NavigationPipeline` does the same
+in the world's controller protocol (``controller(obs, info) -> action``, ``reset()``):
+
+1. **Global controller** (Section 3.2.1): at the start, and whenever the robot is blocked, a
+   planner (e.g. :class:`lfdbook.nav.global_controller.GlobalPlanner`) generates a whole path
+   from the robot's position to the goal given the pedestrians it sees.
+2. **Via points**: points evenly spaced *in arc length* along that path (``via_spacing`` metres
+   apart, the last one the goal itself; the thesis samples them "uniformly").
+3. **Local controller** (Section 3.2.2): a velocity from the relative position of the current via
+   point and of the nearest pedestrian (e.g.
+   :class:`lfdbook.nav.local_controller.LocalCNPController`).  The via point advances as soon as
+   the robot is within ``reach_radius`` of it, or when a later via point is already closer.
+4. **Failure prediction and fallback** (Sections 3.2.3, 3.2.4): an out-of-distribution detector
+   (e.g. RND, :mod:`lfdbook.nav.failure`) scores the local controller's input row at every step;
+   a hysteresis decides when the Social Force Model fallback drives instead, so that control does
+   not chatter between the two near the threshold.
+
+Replanning ("the global controller can be called again", Section 3.2): the pipeline calls the
+planner again when the robot has made no progress towards its via point for ``stall_time``
+seconds, or when a pedestrian stands on the current via point (closer than ``block_radius``),
+at most once every ``replan_cooldown`` seconds and ``max_replans`` times per episode.
+
+What the thesis leaves open and this module chooses: the spacing of the via points (1.5 m),
+the reach radius (0.6 m), the blocked test, and what the fallback aims at (the current via
+point, so that control can return to the local controller on the same path).
+
+Every component is duck-typed, so the pipeline runs with any planner that has
+``plan(start, goal, ped_pos) -> plan`` with a ``mean`` (T, 2), any local controller with
+``set_goal``, ``features(obs)`` and ``velocity(row)``, and any detector with ``score(row)``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from lfdbook._validation import check_positive_float, check_positive_int
+
+__all__ = ["NavigationPipeline", "PipelineLog", "via_points"]
+
+
+def via_points(path, spacing: float, goal=None) -> np.ndarray:
+    """Points every ``spacing`` metres of arc length along ``path`` (T, 2), ending at the goal.
+
+    The first sample (the robot's own position) is not a via point.  ``goal`` (default: the
+    path's last sample) is always the last via point, so a planner whose path stops short of
+    the goal still leads the robot there.
+    """
+    p = np.asarray(path, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 2 or p.shape[0] < 2:
+        raise ValueError(f"path must have shape (T, 2) with T >= 2, got {p.shape}")
+    if not np.all(np.isfinite(p)):
+        raise ValueError("path contains NaN or infinite values")
+    spacing = check_positive_float("spacing", spacing)
+    g = p[-1] if goal is None else np.asarray(goal, dtype=np.float64).reshape(2)
+    seg = np.hypot(*np.diff(p, axis=0).T)
+    arc = np.concatenate([[0.0], np.cumsum(seg)])
+    marks = np.arange(spacing, arc[-1], spacing)
+    pts = np.stack([np.interp(marks, arc, p[:, 0]), np.interp(marks, arc, p[:, 1])], axis=-1)
+    # drop a last mark that sits almost on the goal
+    if pts.shape[0] and np.hypot(*(pts[-1] - g)) < 0.5 * spacing:
+        pts = pts[:-1]
+    return np.vstack([pts.reshape(-1, 2), g[None]])
+
+
+@dataclass
+class PipelineLog:
+    """What the pipeline did during one episode (filled step by step).
+
+    ``mode`` per step: ``"local"`` or ``"fallback"``; ``score`` per step (``nan`` without a
+    detector); ``via`` the index of the via point aimed at; ``plans`` every generated path
+    (world frame) and ``plan_steps`` the step each was made at; ``replans`` the number of
+    re-plans after the first; ``flagged`` per step whether the detector called the state
+    unfamiliar (also with ``monitor_only``, when it never takes control).
+    """
+
+    mode: list[str] = field(default_factory=list)
+    score: list[float] = field(default_factory=list)
+    flagged: list[bool] = field(default_factory=list)
+    via: list[int] = field(default_factory=list)
+    plans: list[np.ndarray] = field(default_factory=list)
+    plan_steps: list[int] = field(default_factory=list)
+    vias: list[np.ndarray] = field(default_factory=list)
+
+    @property
+    def replans(self) -> int:
+        return max(len(self.plans) - 1, 0)
+
+    @property
+    def fallback_steps(self) -> int:
+        return sum(m == "fallback" for m in self.mode)
+
+    @property
+    def fallback_fraction(self) -> float:
+        return self.fallback_steps / len(self.mode) if self.mode else 0.0
+
+    @property
+    def extrapolated(self) -> bool:
+        """Whether the detector flagged any step of the episode."""
+        return any(self.flagged)
+
+    @property
+    def switches(self) -> int:
+        """How many times control changed hands (local -> fallback or back)."""
+        return sum(a != b for a, b in zip(self.mode[:-1], self.mode[1:], strict=True))
+
+
+class NavigationPipeline:
+    """Global planner -> via points -> local controller, with failure prediction (Section 3.2).
+
+    Parameters
+    ----------
+    planner
+        ``plan(start, goal, ped_pos) -> plan`` with ``plan.mean`` (T, 2) in world coordinates.
+    local
+        The local controller: ``set_goal(xy)``, ``features(obs) -> row``, ``velocity(row)``,
+        ``reset()``.
+    detector
+        Optional out-of-distribution detector with ``score(row) -> float`` (higher = less
+        familiar) and, unless ``hysteresis`` is given, a ``threshold``.
+    fallback
+        The hand-crafted reactive controller (e.g. :class:`lfdbook.nav.sfm.SFMController`), a
+        world controller; it is given an ``info`` whose goal is the current via point.
+        Required with a detector.
+    hysteresis
+        Optional object with ``update(score) -> bool`` (True = fallback drives) and ``reset()``.
+        Default with a detector: fallback while ``score > detector.threshold``, no hysteresis.
+    via_spacing, reach_radius
+        [m] Via-point spacing along the plan, and how close counts as reached.
+    stall_time, block_radius, replan_cooldown, max_replans
+        When to call the planner again (see the module docstring); times in seconds.
+    dt
+        Control period [s] (the world's ``dt``).
+    monitor_only
+        Score every step with the detector but never hand over control: counts how often a
+        system *without* failure prediction meets states the detector would flag (thesis
+        Section 3.3.5, "extrapolation occurred in 14 tests").
+    """
+
+    def __init__(self, planner, local, *, detector=None, fallback=None, hysteresis=None,
+                 via_spacing: float = 1.5, reach_radius: float = 0.6, stall_time: float = 3.0,
+                 block_radius: float = 0.5, replan_cooldown: float = 2.0, max_replans: int = 10,
+                 dt: float = 0.1, monitor_only: bool = False):
+        if not callable(getattr(planner, "plan", None)):
+            raise TypeError(f"planner must have a plan(start, goal, ped_pos) method, got "
+                            f"{type(planner).__name__}")
+        for name in ("set_goal", "features", "velocity"):
+            if not callable(getattr(local, name, None)):
+                raise TypeError(f"local must have a {name}() method, got {type(local).__name__}")
+        if detector is not None and not callable(getattr(detector, "score", None)):
+            raise TypeError(f"detector must have a score(row) method, got "
+                            f"{type(detector).__name__}")
+        if detector is not None and not monitor_only and fallback is None:
+            raise ValueError("a detector needs a fallback controller to hand control to")
+        if fallback is not None and not callable(fallback):
+            raise TypeError(f"fallback must be a controller (obs, info) -> action, got "
+                            f"{type(fallback).__name__}")
+        if hysteresis is not None and not callable(getattr(hysteresis, "update", None)):
+            raise TypeError("hysteresis must have an update(score) -> bool method")
+        if detector is not None and hysteresis is None and not hasattr(detector, "threshold"):
+            raise ValueError("detector has no threshold: give a hysteresis")
+        self.planner, self.local, self.detector = planner, local, detector
+        self.fallback, self.hysteresis = fallback, hysteresis
+        self.via_spacing = check_positive_float("via_spacing", via_spacing)
+        self.reach_radius = check_positive_float("reach_radius", reach_radius)
+        self.dt = check_positive_float("dt", dt)
+        self.stall_steps = max(1, round(check_positive_float("stall_time", stall_time) / self.dt))
+        self.block_radius = check_positive_float("block_radius", block_radius, allow_zero=True)
+        self.cooldown_steps = round(check_positive_float("replan_cooldown", replan_cooldown,
+                                                         allow_zero=True) / self.dt)
+        self.max_replans = check_positive_int("max_replans", max_replans, minimum=0)
+        self.monitor_only = bool(monitor_only)
+        self.reset()
+
+    # -- episode state --------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Forget the plan and the log (called by :func:`lfdbook.nav.world.rollout`)."""
+        self.log = PipelineLog()
+        self._vias: np.ndarray | None = None
+        self._k = 0
+        self._step = 0
+        self._best = math.inf
+        self._since_progress = 0
+        self._last_plan = -10**9
+        self._fallback_on = False
+        for part in (self.local, self.fallback, self.hysteresis):
+            if part is not None and callable(getattr(part, "reset", None)):
+                part.reset()
+
+    def _plan(self, info) -> None:
+        plan = self.planner.plan(info["robot_pos"], info["goal"], info["ped_pos"])
+        mean = np.asarray(plan.mean, dtype=np.float64)
+        path = np.vstack([info["robot_pos"][None], mean])
+        self._vias = via_points(path, self.via_spacing, goal=info["goal"])
+        self._k = 0
+        self._best = math.inf
+        self._since_progress = 0
+        self._last_plan = self._step
+        self.log.plans.append(mean)
+        self.log.plan_steps.append(self._step)
+        self.log.vias.append(self._vias)
+
+    def _advance(self, pos: np.ndarray) -> None:
+        vias, k = self._vias, self._k
+        d = np.hypot(vias[k:, 0] - pos[0], vias[k:, 1] - pos[1])
+        # skip to the farthest via point that is reached, or to a later one that is nearer
+        j = int(np.argmin(d))
+        reached = np.flatnonzero(d < self.reach_radius)
+        if reached.size:
+            j = max(j, int(reached[-1]) + 1)
+        j = min(k + j, vias.shape[0] - 1)
+        if j != k:
+            self._k, self._best, self._since_progress = j, math.inf, 0
+
+    def _blocked(self, pos: np.ndarray, info) -> bool:
+        target = self._vias[self._k]
+        d = float(np.hypot(*(target - pos)))
+        if d < self._best - 0.05:
+            self._best, self._since_progress = d, 0
+        else:
+            self._since_progress += 1
+        stalled = self._since_progress >= self.stall_steps
+        peds = info["ped_pos"]
+        occupied = bool(peds.shape[0]) and self._k < self._vias.shape[0] - 1 and bool(
+            np.any(np.hypot(peds[:, 0] - target[0], peds[:, 1] - target[1]) < self.block_radius))
+        return stalled or occupied
+
+    # -- control --------------------------------------------------------------------------------
+    def __call__(self, obs, info) -> np.ndarray:
+        pos = np.asarray(info["robot_pos"], dtype=np.float64)
+        if self._vias is None:
+            self._plan(info)
+        else:
+            self._advance(pos)
+            if (self._blocked(pos, info) and self.log.replans < self.max_replans
+                    and self._step - self._last_plan >= self.cooldown_steps):
+                self._plan(info)
+                self._advance(pos)
+        target = self._vias[self._k]
+        self.local.set_goal(target)
+        row = self.local.features(obs)
+        score = math.nan
+        flag = use_fallback = False
+        if self.detector is not None:
+            score = float(self.detector.score(row))
+            if self.hysteresis is not None:
+                flag = bool(self.hysteresis.update(score))
+            else:
+                flag = score > float(self.detector.threshold)
+            use_fallback = flag and not self.monitor_only
+        if use_fallback:
+            aimed = dict(info)
+            aimed["goal"] = target
+            action = np.asarray(self.fallback(obs, aimed), dtype=np.float64)
+        else:
+            action = np.asarray(self.local.velocity(row), dtype=np.float64)
+        self.log.mode.append("fallback" if use_fallback else "local")
+        self.log.score.append(score)
+        self.log.flagged.append(flag)
+        self.log.via.append(self._k)
+        self._step += 1
+        return action.astype(np.float32)
