@@ -20,6 +20,10 @@ parts:
       - file: chapters/03_nav
         sections:
           - file: executed/03a_nav_world
+          - file: executed/03b_global_controller
+          - file: executed/03c_local_controller
+          - file: executed/03d_failure_prediction
+          - file: executed/03e_pipeline
   - caption: Several modes
     chapters:
       - file: chapters/04_cnep

@@ -63,31 +63,34 @@ _MODES3 = ("unimodal", "bimodal", "multimodal")
 TARGETS: list[Target] = [
     # -- Chapter 3: social navigation ----------------------------------------------------
     *_table("table_3_1", "Table 3.1", "ade", ("table_3_1_tests",), {
-        "SFM": [(0.43, 0.01)], "CNP-sim": [(0.53, 0.01)], "CNP-SCAND": [(0.72, 0.02)]}),
+        "SFM": [(0.43, 0.01)], "CNP-sim": [(0.53, 0.01)], "CNP-SCAND-like": [(0.72, 0.02)]}),
     *_table("table_3_1", "Table 3.1", "path_length", ("table_3_1_tests",), {
-        "SFM": [(13.18, 0.01)], "CNP-sim": [(13.49, 0.03)], "CNP-SCAND": [(13.10, 0.01)]}),
+        "SFM": [(13.18, 0.01)], "CNP-sim": [(13.49, 0.03)], "CNP-SCAND-like": [(13.10, 0.01)]}),
     *_table("table_3_1", "Table 3.1", "time_to_goal", ("table_3_1_tests",), {
-        "SFM": [(22.83, 0.08)], "CNP-sim": [(34.83, 0.38)], "CNP-SCAND": [(69.86, 0.80)]}),
+        "SFM": [(22.83, 0.08)], "CNP-sim": [(34.83, 0.38)], "CNP-SCAND-like": [(69.86, 0.80)]}),
     *_table("table_3_1", "Table 3.1", "avg_acceleration", ("table_3_1_tests",), {
-        "SFM": [(5.24, 1.51)], "CNP-sim": [(6.51, 0.07)], "CNP-SCAND": [(-0.06, 0.07)]}),
+        "SFM": [(5.24, 1.51)], "CNP-sim": [(6.51, 0.07)], "CNP-SCAND-like": [(-0.06, 0.07)]}),
     *_table("table_3_1", "Table 3.1", "pzic", ("table_3_1_tests",), {
-        "SFM": [0.0], "CNP-sim": [0.0], "CNP-SCAND": [3.0]}, abs_tol=1.0),
+        "SFM": [0.0], "CNP-sim": [0.0], "CNP-SCAND-like": [3.0]}, abs_tol=1.0),
     *[
-        Target("table_3_2", "Table 3.2", f"CNP local (D={d})", "cluttered", metric, value,
+        Target("table_3_2", "Table 3.2", f"CNP-D{d}", "crowd_50", metric, value,
                abs_tol=1.0 if metric != "ade" else 0.005)
         for d, values in {50: (5, 0.17, 5, 5), 250: (4, 0.30, 5, 6), 500: (0, 1.12, 5, 10),
                           1000: (0, 0.25, 4, 7), 1500: (0, 0.96, 0, 0)}.items()
         for metric, value in zip(("collisions", "ade", "izic", "pzic"), values, strict=True)
     ],
-    Target("figure_3_9", "Figure 3.9", "CNP vs FFNN", "random_environments_1000", "claim",
+    Target("figure_3_9", "Figure 3.9", "CNP", "random_static_1000", "claim",
            "the global CNP keeps larger closest distances and fewer, shorter intimate and "
            "personal intrusions than the FFNN (t-test and z-test at 0.95)"),
-    Target("figure_3_13", "Figure 3.13", "pipeline vs A*+EB", "random_pedestrians", "claim",
+    Target("figure_3_13", "Figure 3.13", "pipeline vs A*+EB", "crowd_50", "claim",
            "the pipeline keeps larger distances and makes fewer, shorter intrusions than "
            "A* + Elastic Bands (t-test at 0.95)"),
     Target("figure_3_15", "Figure 3.15", "failure prediction", "cluttered_50", "claim",
            "14 of 50 tests extrapolate and collide without failure prediction; with RND all but "
            "one are caught; intrusions rise because runs now finish"),
+    Target("figure_3_15", "Figure 3.15", "no FP", "cluttered_50", "collisions", 14.0,
+           abs_tol=3.0),
+    Target("figure_3_15", "Figure 3.15", "RND", "cluttered_50", "collisions", 0.0, abs_tol=1.0),
     # -- Chapter 4: CNEP -----------------------------------------------------------------
     *_table("table_4_1", "Table 4.1", "nearest_demo_mad", _MODES3, {
         "ProMP": [(0.017, 0.010), (0.312, 0.314), (0.199, 0.191)],

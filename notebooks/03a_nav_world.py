@@ -41,9 +41,17 @@ import gymnasium as gym
 import matplotlib.pyplot as plt
 import numpy as np
 
-import lfdbook
 import lfdbook.nav  # noqa: F401  (registers lfdbook/SocialNav-v0)
-from lfdbook.nav import demonstrations, metrics, plots, scand, scenarios, stats, view3d
+from lfdbook.nav import (
+    demonstrations,
+    local_controller,
+    metrics,
+    plots,
+    scand,
+    scenarios,
+    stats,
+    view3d,
+)
 from lfdbook.nav.baselines import AStarElasticBands
 from lfdbook.nav.sfm import PEDESTRIAN_SFM, ROBOT_SFM, SFMController, social_forces
 from lfdbook.nav.world import Scenario, observation_layout, rollout
@@ -223,33 +231,19 @@ plt.show()
 
 # %%
 table_suite = suites["table_3_1"]
-table_start = time.perf_counter()
-table_eps = [rollout(world, controller_sfm, sc) for sc in table_suite]
-table_wall = time.perf_counter() - table_start
-table_summary = metrics.aggregate([metrics.metrics_of_episode(ep) for ep in table_eps])
-thesis_sfm = {"ade": 0.43, "path_length": 13.18, "time_to_goal": 22.83,
-              "avg_acceleration": 5.24, "pzic": 0.0}
-print(f"SFM on the {len(table_eps)} Table 3.1 tests: {table_summary.n_success} reached the goal")
+table = local_controller.table_3_1({"SFM": controller_sfm}, table_suite, env=world)
+table_eps, table_summary = table.episodes["SFM"], table.summaries["SFM"]
+thesis_sfm = {k: v[0] for k, v in local_controller.THESIS_TABLE_3_1["SFM"].items()}
+print(f"SFM on the {len(table_eps)} Table 3.1 tests: {table_summary.n_success} reached the goal "
+      f"[{table.wall_s:.1f} s]")
 print(f"{'metric':26s} {'this book':>16s} {'thesis':>8s}")
 for key in ["ade", "path_length", "time_to_goal", "avg_acceleration",
             "signed_avg_acceleration", "pzic", "izic", "closest_distance"]:
     print(f"{key:26s} {str(table_summary[key]):>16s} {thesis_sfm.get(key, ''):>8}")
 
-if PROFILE == "full":
-    from pathlib import Path
-
-    from lfdbook.results import ExperimentResult, ResultRow
-
-    rows = [ResultRow("SFM", "table_3_1_tests", key, table_summary[key].mean,
-                      table_summary[key].std, table_summary[key].n)
-            for key in ("ade", "path_length", "time_to_goal", "avg_acceleration", "pzic")]
-    # the learned controllers of notebook 03b add their rows to the same file
-    out = Path(lfdbook.__file__).resolve().parent.parent / "results"
-    existing = out / "table_3_1.json"
-    if existing.exists():
-        rows += [r for r in ExperimentResult.load(existing).rows if r.method != "SFM"]
-    ExperimentResult("table_3_1", PROFILE, [SEED], rows, table_wall,
-                     "make reproduce (notebooks/03a_nav_world.py)").save(out)
+# %% [markdown]
+# The whole of Table 3.1, with the learned controllers beside this row, is computed (and saved
+# to `results/table_3_1.json`) by notebook 03c.
 
 # %% [markdown]
 # ## Demonstrations

@@ -101,8 +101,9 @@ def test_targets_carry_the_thesis_numbers():
     assert by_key[("table_4_1", "CNEP", "multimodal", "nearest_demo_mad")].thesis == 0.027
     assert by_key[("table_4_1", "ProMP", "bimodal", "nearest_demo_mad")].thesis == 0.312
     assert by_key[("table_5_1", "PEMP", "complex", "whole_trajectory_error")].thesis == 0.006
-    assert by_key[("table_3_1", "CNP-SCAND", "table_3_1_tests", "time_to_goal")].thesis == 69.86
-    assert by_key[("table_3_2", "CNP local (D=500)", "cluttered", "pzic")].thesis == 10
+    key = ("table_3_1", "CNP-SCAND-like", "table_3_1_tests", "time_to_goal")
+    assert by_key[key].thesis == 69.86
+    assert by_key[("table_3_2", "CNP-D500", "crowd_50", "pzic")].thesis == 10
     assert len(by_key) == len(TARGETS)  # keys are unique
 
 

@@ -26,7 +26,7 @@ from lfdbook.nav.metrics import THESIS_ZONES, metrics_of_episode
 from lfdbook.nav.stats import two_proportion_z_test, welch_t_test
 from lfdbook.nav.world import SocialNavEnv, rollout
 
-__all__ = ["COMPARED", "compare_methods", "figure_3_13", "figure_3_15", "run_suite",
+__all__ = ["COMPARED", "compare_methods", "figure_3_13", "figure_3_15", "run_suite", "values",
            "summarise"]
 
 #: The per-episode metrics of Figures 3.13 and 3.15 (closest distance, zone counts, durations).
@@ -40,7 +40,9 @@ def run_suite(make_controller: Callable[[SocialNavEnv], object], suite: Sequence
 
     Returns one dict per scenario: the metrics of :class:`~lfdbook.nav.metrics.EpisodeMetrics`,
     ``collision`` (bool), ``steps``, the ``episode`` itself and, when the controller has a
-    pipeline ``log``: ``fallback_fraction``, ``switches``, ``replans`` and ``extrapolated``.
+    pipeline ``log``: ``fallback_fraction``, ``switches``, ``replans``, ``extrapolated`` and
+    ``warning_time`` (seconds from the first flagged state to the end of the episode, 0 when
+    nothing was flagged).
     """
     if not callable(make_controller):
         raise TypeError("make_controller must be a callable env -> controller")
@@ -56,13 +58,17 @@ def run_suite(make_controller: Callable[[SocialNavEnv], object], suite: Sequence
                    episode=episode)
         log = getattr(controller, "log", None)
         if log is not None and hasattr(log, "fallback_fraction"):
+            flagged = np.flatnonzero(log.flagged)
             row.update(fallback_fraction=log.fallback_fraction, switches=log.switches,
-                       replans=log.replans, extrapolated=log.extrapolated, log=log)
+                       replans=log.replans, extrapolated=log.extrapolated,
+                       warning_time=(episode.num_steps - int(flagged[0])) * episode.dt
+                       if flagged.size else 0.0, log=log)
         rows.append(row)
     return rows
 
 
-def _values(rows: Sequence[Mapping], key: str) -> np.ndarray:
+def values(rows: Sequence[Mapping], key: str) -> np.ndarray:
+    """One metric of every episode of a run, as a float array."""
     return np.array([float(r[key]) for r in rows], dtype=np.float64)
 
 
@@ -70,7 +76,7 @@ def summarise(rows: Sequence[Mapping], keys=COMPARED + ("success", "collision"))
     """``{key: (mean, std, n)}`` over episodes (non-finite values left out, e.g. no pedestrian)."""
     out = {}
     for key in keys:
-        v = _values(rows, key)
+        v = values(rows, key)
         v = v[np.isfinite(v)]
         out[key] = (float(v.mean()) if v.size else float("nan"),
                     float(v.std(ddof=1)) if v.size > 1 else float("nan"), int(v.size))
@@ -88,12 +94,12 @@ def compare_methods(rows_a: Sequence[Mapping], rows_b: Sequence[Mapping],
         raise ValueError("compare_methods needs at least 2 episodes per method")
     welch = {}
     for key in keys:
-        a, b = _values(rows_a, key), _values(rows_b, key)
+        a, b = values(rows_a, key), values(rows_b, key)
         a, b = a[np.isfinite(a)], b[np.isfinite(b)]
         welch[key] = welch_t_test(a, b)
     z = {}
     for key in ("izic", "pzic"):
-        a, b = _values(rows_a, key) > 0, _values(rows_b, key) > 0
+        a, b = values(rows_a, key) > 0, values(rows_b, key) > 0
         z[key] = two_proportion_z_test(int(a.sum()), a.size, int(b.sum()), b.size)
     return {"welch": welch, "z": z}
 
@@ -112,13 +118,15 @@ def figure_3_13(make_pipeline: Callable, make_baseline: Callable, suite: Sequenc
 
 
 def figure_3_15(make_by_variant: Mapping[str, Callable], suite: Sequence, *,
-                env_kwargs: Mapping | None = None) -> dict:
+                env_kwargs: Mapping | None = None, warn_time: float = 1.0) -> dict:
     """The pipeline with and without failure prediction on the cluttered tests (Fig. 3.15).
 
     ``make_by_variant`` maps a name (e.g. ``"no FP"``, ``"GAN"``, ``"RND"``) to a controller
     factory.  Returns, per variant, the rows and a summary with ``collisions`` (episodes that
     ended in a collision), ``extrapolated`` (episodes in which the detector flagged a state,
-    also for a monitor-only pipeline), the intrusion counts and durations, and the success rate.
+    also for a monitor-only pipeline), ``warned_collisions`` (collisions that the detector
+    flagged at least ``warn_time`` seconds before they happened: time enough to hand over), the
+    intrusion counts and durations, and the success rate.
     """
     if not make_by_variant:
         raise ValueError("make_by_variant is empty")
@@ -130,5 +138,7 @@ def figure_3_15(make_by_variant: Mapping[str, Callable], suite: Sequence, *,
         summary["extrapolated"] = int(sum(bool(r.get("extrapolated", False)) for r in rows))
         summary["extrapolated_and_collided"] = int(sum(
             bool(r.get("extrapolated", False)) and r["collision"] for r in rows))
+        summary["warned_collisions"] = int(sum(
+            r["collision"] and r.get("warning_time", 0.0) >= warn_time for r in rows))
         out[name] = {"rows": rows, "summary": summary}
     return out

@@ -1,0 +1,372 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3 (ipykernel)
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # The whole navigation system
+#
+# The three notebooks before this one built the parts of thesis Section 3 one at a time: the
+# global CNP that draws a path through a scene (3b), the local CNP that turns the next point of
+# that path and the nearest person into a velocity (3c), and the detectors that notice when the
+# local CNP is asked about a situation it never saw (3d). Figure 3.1 of the thesis wires them
+# into one controller, with a Social Force Model (SFM) as the hand-crafted fallback:
+#
+# 1. the **global controller** generates a whole path from the start to the goal, given where the
+#    people are;
+# 2. **via points** are taken along that path, every 1.5 m here;
+# 3. the **local controller** drives to the current via point and moves on to the next as soon as
+#    it is within 0.6 m;
+# 4. at every step the **failure predictor** (RND) scores the local controller's input; above a
+#    threshold the SFM drives, and control returns once the score has stayed low for a moment
+#    (a hysteresis, so that control does not flip back and forth every step);
+# 5. when the robot stops making progress, or a person stands on its via point, the global
+#    controller is **called again** from where the robot is.
+#
+# `lfdbook.nav.pipeline.NavigationPipeline` is that controller; this notebook runs it and
+# measures the two experiments of the thesis that need the whole system:
+#
+# * **Figure 3.13**: the pipeline against A* + Elastic Bands among walking people;
+# * **Figure 3.15**: the pipeline without failure prediction, with the GAN and with RND, in the
+#   cluttered scenes where the local CNP has to extrapolate.
+#
+# The trained modules come from the earlier notebooks' functions; they are cached under
+# `build/cache/nav`, so after running 3b–3d this notebook only loads them.
+
+# %% tags=["parameters"]
+PROFILE = "quick"
+SEED = 0
+
+# %%
+import time
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+import lfdbook
+from lfdbook.nav import pipeline_experiments as px
+from lfdbook.nav import plots, scenarios, view3d
+from lfdbook.nav.baselines import AStarElasticBands
+from lfdbook.nav.failure import Hysteresis, trained_detector
+from lfdbook.nav.global_controller import trained_global_planner
+from lfdbook.nav.local_controller import trained_local_controller
+from lfdbook.nav.pipeline import NavigationPipeline
+from lfdbook.nav.sfm import SFMController
+from lfdbook.nav.world import SocialNavEnv, rollout
+from lfdbook.profiles import by_profile, get_profile
+from lfdbook.seeding import seed_everything
+
+get_profile(PROFILE)  # a clear error for an unknown profile
+seed_everything(SEED)
+t_start = time.perf_counter()
+seeds = by_profile(PROFILE, smoke=[SEED], quick=[SEED], full=[0, 1, 2])
+n_tasks = by_profile(PROFILE, smoke=6, quick=50, full=50)
+crowd = scenarios.book_suite("crowd_50.json")[:n_tasks]
+cluttered = scenarios.book_suite("cluttered_50.json")[:n_tasks]
+print(f"profile {PROFILE}: training seeds {seeds}, {len(crowd)} crowd tasks, "
+      f"{len(cluttered)} cluttered tasks")
+
+# %% [markdown]
+# ## The modules
+#
+# Each `trained_*` call trains its module with this profile's budget, or loads it if an earlier
+# notebook already did. The detectors' thresholds were set in 3d on held-out demonstration
+# states (a fixed false-alarm rate); the hysteresis switches to the SFM when the score exceeds
+# that threshold and back when it has stayed below half of it for 10 steps (1 s), the setting
+# of notebook 3d.
+
+
+# %%
+def modules(seed):
+    return {"planner": trained_global_planner("cnp", PROFILE, seed=seed),
+            "local": trained_local_controller("sim", PROFILE, seed=seed),
+            "rnd": trained_detector("rnd", PROFILE, seed=seed),
+            "gan": trained_detector("gan", PROFILE, seed=seed)}
+
+
+trained = {s: modules(s) for s in seeds}
+print(f"modules ready after {time.perf_counter() - t_start:.1f} s")
+
+
+def make_pipeline(seed, detector="rnd", monitor_only=False):
+    """A factory env -> pipeline, for `run_suite` (a fresh pipeline per task)."""
+    m = trained[seed]
+
+    def make(env):
+        det = None if detector is None else m[detector]
+        hyst = None if det is None else Hysteresis(det.threshold, 0.5 * det.threshold, 10)
+        return NavigationPipeline(m["planner"], m["local"], detector=det,
+                                  fallback=SFMController.for_env(env), hysteresis=hyst,
+                                  monitor_only=monitor_only, dt=env.dt)
+
+    return make
+
+
+# %% [markdown]
+# ## One run, step by step
+#
+# A crowd task: the global plan (dashed) with its via points, the path the robot drove coloured
+# by who was driving, and any re-plans.
+
+# %%
+env = SocialNavEnv()
+pipe = make_pipeline(SEED)(env)
+episode = rollout(env, pipe, crowd[0])
+log = pipe.log
+print(f"{episode.outcome}; {log.replans} re-plans, fallback drove {log.fallback_fraction:.0%} "
+      f"of the steps, {log.switches} hand-overs")
+
+fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 5), gridspec_kw={"width_ratios": [1.2, 1]})
+plots.plot_episode(episode, ax=ax)
+for k, (plan, vias) in enumerate(zip(log.plans, log.vias, strict=True)):
+    ax.plot(plan[:, 0], plan[:, 1], "--", color="0.3" if k == 0 else "C4", lw=1,
+            label="first plan" if k == 0 else ("re-plan" if k == 1 else None))
+    ax.plot(vias[:, 0], vias[:, 1], "x", color="0.3" if k == 0 else "C4", ms=5)
+fb = np.array(log.mode) == "fallback"
+if fb.any():
+    ax.plot(episode.robot[:-1][fb, 0], episode.robot[:-1][fb, 1], ".", color="C3", ms=4,
+            label="SFM fallback drove")
+ax.legend(loc="upper left", fontsize=8)
+ax.set_title("global plan, via points and the driven path")
+score = np.array(log.score)
+ax2.plot(episode.times[:-1], score, label="RND score")
+ax2.axhline(trained[SEED]["rnd"].threshold, color="C3", ls="--", label="switch to SFM")
+ax2.axhline(0.5 * trained[SEED]["rnd"].threshold, color="C2", ls=":", label="switch back")
+ax2.fill_between(episode.times[:-1], 0, score.max() * 1.05, where=fb, color="C3", alpha=0.15,
+                 step="post", label="SFM drives")
+ax2.set(xlabel="time [s]", ylabel="novelty", title="failure prediction during the run")
+ax2.legend(fontsize=8)
+plt.tight_layout()
+plt.show()
+
+# %% [markdown]
+# The same run in 3-D (drag to orbit):
+
+# %%
+view3d.episode_scene(episode, title="the whole pipeline among walking people")
+
+# %% [markdown]
+# ## Figure 3.13: the pipeline against A* + Elastic Bands
+#
+# Thesis Section 3.3.4 places people at random in the scene of Figure 3.12 and compares the
+# executed paths of the pipeline and of a classical planner, A* on an occupancy grid with the
+# people inflated, followed by Elastic Bands. Our tasks are the crowd suite (6 to 10 walking
+# people around a 13 m corridor, `data/nav/crowd_50.json`); the baseline is
+# `lfdbook.nav.baselines.AStarElasticBands`, re-planned from scratch at every step with the
+# people's current positions. Both run on the same 50 tasks. Per task we measure the closest
+# centre distance to anyone, the number of entries into the intimate (0.5 m) and personal (1 m)
+# zones (the thesis' radii, Figure 3.8) and the time spent inside them.
+
+# %%
+fig313 = {}
+for s in seeds:
+    fig313[s] = px.figure_3_13(make_pipeline(s), lambda env: AStarElasticBands(env), crowd)
+pipe_rows = [r for s in seeds for r in fig313[s]["rows"]["pipeline"]]
+astar_rows = fig313[seeds[0]]["rows"]["A*+EB"]  # deterministic: the same for every seed
+tests313 = px.compare_methods(pipe_rows, astar_rows)
+labels = {"closest_distance": "closest distance [m]", "izic": "intimate entries",
+          "pzic": "personal entries", "intimate_duration": "time in intimate zone [s]",
+          "personal_duration": "time in personal zone [s]"}
+print(f"{'':28s}{'pipeline':>18s}{'A* + EB':>18s}{'Welch p':>11s}")
+for key, name in labels.items():
+    a, b = px.summarise(pipe_rows)[key], px.summarise(astar_rows)[key]
+    print(f"{name:28s}{a[0]:10.3f} ± {a[1]:5.3f}{b[0]:10.3f} ± {b[1]:5.3f}"
+          f"{tests313['welch'][key].pvalue:11.2g}")
+for key in ("izic", "pzic"):
+    z = tests313["z"][key]
+    print(f"episodes with an entry into the {'intimate' if key == 'izic' else 'personal'} zone: "
+          f"pipeline {z.p_a:.2f}, A* + EB {z.p_b:.2f} (z-test p = {z.pvalue:.2g})")
+for name, rows in (("pipeline", pipe_rows), ("A* + EB", astar_rows)):
+    s = px.summarise(rows)
+    print(f"{name}: success {s['success'][0]:.2f}, collisions {s['collision'][0]:.2f} per task")
+
+# %%
+fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+axes[0].boxplot([px.values(pipe_rows, "closest_distance"),
+                 px.values(astar_rows, "closest_distance")], tick_labels=["pipeline", "A* + EB"])
+axes[0].set(ylabel="m", title="(a) closest distance to a person")
+width = 0.38
+for j, (keys, title, unit) in enumerate(((("izic", "pzic"), "(b) zone entries per task", ""),
+                                         (("intimate_duration", "personal_duration"),
+                                          "(c) time inside the zones per task", "s"))):
+    ax = axes[j + 1]
+    for i, (name, rows) in enumerate((("pipeline", pipe_rows), ("A* + EB", astar_rows))):
+        means = [px.summarise(rows)[k][0] for k in keys]
+        ax.bar(np.arange(2) + (i - 0.5) * width, means, width, label=name)
+    ax.set_xticks(range(2), ["intimate", "personal"])
+    ax.set(title=title, ylabel=unit)
+    ax.legend()
+plt.tight_layout()
+plt.show()
+
+# %% [markdown]
+# ## Figure 3.15: what failure prediction buys in clutter
+#
+# Thesis Section 3.3.5 runs 50 tests among randomly placed people, dense enough that the local
+# CNP meets configurations outside its training data. Without failure prediction 14 of them
+# ended in a collision; with RND all but one were caught and handed to the SFM in time, and the
+# zone intrusions *rose*, because runs that used to stop at a collision now went on to the goal
+# (past people).
+#
+# Our cluttered suite has 8 to 14 standing people in a 5 m × 9 m area on the robot's way
+# (`data/nav/cluttered_50.json`). Three variants of the same pipeline: no failure prediction
+# (the RND still *watches*, `monitor_only=True`, so we can count the tests in which the local
+# controller extrapolated), the GAN discriminator, and RND.
+
+# %%
+variants = {"no FP": dict(detector="rnd", monitor_only=True), "GAN": dict(detector="gan"),
+            "RND": dict(detector="rnd")}
+fig315 = {s: px.figure_3_15({k: make_pipeline(s, **v) for k, v in variants.items()}, cluttered)
+          for s in seeds}
+print(f"{'':8s}{'collisions':>11s}{'warned':>8s}{'flagged':>9s}{'success':>9s}"
+      f"{'IZIC':>7s}{'PZIC':>7s}{'t intimate':>11s}{'t personal':>11s}")
+
+
+def per_seed(name, key):
+    return np.mean([fig315[s][name]["summary"][key] for s in seeds])
+
+
+for name in variants:
+    rows = [r for s in seeds for r in fig315[s][name]["rows"]]
+    sm = px.summarise(rows)
+    print(f"{name:8s}{per_seed(name, 'collisions'):11.1f}{per_seed(name, 'warned_collisions'):8.1f}"
+          f"{per_seed(name, 'extrapolated'):9.1f}{sm['success'][0]:9.2f}{sm['izic'][0]:7.2f}"
+          f"{sm['pzic'][0]:7.2f}{sm['intimate_duration'][0]:11.2f}{sm['personal_duration'][0]:11.2f}")
+print("collisions, warned (collisions flagged at least 1 s before they happened) and flagged "
+      "(tests with any flagged state): tests per seed; the rest: means per test")
+
+# %%
+fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+names = list(variants)
+for ax, (key, title) in zip(axes, (("collisions", "(a) tests ending in a collision"),
+                                   ("pzic", "(b) personal-zone entries per test"),
+                                   ("personal_duration", "(c) time in personal zone per test [s]")),
+                            strict=True):
+    if key == "collisions":
+        vals = [[fig315[s][n]["summary"]["collisions"] for s in seeds] for n in names]
+    else:
+        vals = [[fig315[s][n]["summary"][key][0] for s in seeds] for n in names]
+    ax.bar(names, [np.mean(v) for v in vals], yerr=[np.std(v) for v in vals] if len(seeds) > 1
+           else None, color=["0.6", "C1", "C0"])
+    ax.set_title(title)
+plt.tight_layout()
+plt.show()
+
+# %% [markdown]
+# One cluttered test side by side: without failure prediction, and with RND (red dots: the SFM
+# drove).
+
+# %%
+idx = next((i for i, r in enumerate(fig315[SEED]["no FP"]["rows"]) if r["collision"]), 0)
+fig, axes = plt.subplots(1, 2, figsize=(11, 5))
+for ax, name in zip(axes, ("no FP", "RND"), strict=True):
+    row = fig315[SEED][name]["rows"][idx]
+    plots.plot_episode(row["episode"], ax=ax)
+    fb = np.array(row["log"].mode) == "fallback"
+    if fb.any():
+        ax.plot(row["episode"].robot[:-1][fb, 0], row["episode"].robot[:-1][fb, 1], ".",
+                color="C3", ms=4)
+    ax.set_title(f"{name}: {row['episode'].outcome}")
+plt.tight_layout()
+plt.show()
+
+# %% [markdown]
+# ## How the numbers compare with the thesis
+#
+# The checks below state the thesis' claims as tests on this run.
+
+# %%
+w = tests313["welch"]
+success = {k: px.summarise(v)["success"][0] for k, v in (("pipeline", pipe_rows),
+                                                          ("A*+EB", astar_rows))}
+claim_313 = bool(
+    w["closest_distance"].mean_a > w["closest_distance"].mean_b
+    and w["closest_distance"].pvalue < 0.05
+    and all(w[k].mean_a < w[k].mean_b for k in ("pzic", "personal_duration"))
+    and success["pipeline"] >= 0.9 * success["A*+EB"])
+col = {n: np.mean([fig315[s][n]["summary"]["collisions"] for s in seeds]) for n in variants}
+claim_315 = bool(col["RND"] < col["no FP"])
+print(f"Figure 3.13 pipeline farther from people and fewer, shorter personal intrusions than "
+      f"A* + EB, reaching the goal about as often (success {success['pipeline']:.2f} against "
+      f"{success['A*+EB']:.2f}): {claim_313}")
+print(f"Figure 3.15 fewer collisions with RND than without failure prediction: {claim_315} "
+      f"({col['no FP']:.1f} -> {col['RND']:.1f})")
+if PROFILE != "smoke":
+    assert claim_313, "the pipeline no longer keeps more distance than A* + EB"
+    assert claim_315, "failure prediction no longer reduces collisions in clutter"
+
+# %%
+if PROFILE == "full":
+    from lfdbook.results import ExperimentResult
+
+    wall = time.perf_counter() - t_start
+    rows_313 = []
+    for name, rows in (("pipeline", pipe_rows), ("A*+EB", astar_rows)):
+        for key, (mean, std, n) in px.summarise(rows).items():
+            rows_313.append({"method": name, "dataset": "crowd_50", "metric": key,
+                             "mean": mean, "std": std, "n": n})
+    rows_313.append({"method": "pipeline vs A*+EB", "dataset": "crowd_50", "metric": "claim",
+                     "mean": float(claim_313), "std": 0.0, "n": len(seeds)})
+    for key in labels:
+        rows_313.append({"method": "pipeline vs A*+EB", "dataset": "crowd_50",
+                         "metric": f"welch_p_{key}", "mean": tests313["welch"][key].pvalue,
+                         "std": 0.0, "n": len(pipe_rows)})
+    ExperimentResult("figure_3_13", PROFILE, seeds, rows_313, wall,
+                     "make reproduce (notebooks/03e_pipeline.py)").save()
+    rows_315 = []
+    for name in variants:
+        per_seed = {k: [fig315[s][name]["summary"][k] for s in seeds]
+                    for k in ("collisions", "warned_collisions", "extrapolated",
+                              "extrapolated_and_collided")}
+        for k, v in per_seed.items():
+            rows_315.append({"method": name, "dataset": "cluttered_50", "metric": k,
+                             "mean": float(np.mean(v)), "std": float(np.std(v)),
+                             "n": len(seeds)})
+        rows = [r for s in seeds for r in fig315[s][name]["rows"]]
+        for key, (mean, std, n) in px.summarise(rows).items():
+            if key != "collision":
+                rows_315.append({"method": name, "dataset": "cluttered_50", "metric": key,
+                                 "mean": mean, "std": std, "n": n})
+    rows_315.append({"method": "failure prediction", "dataset": "cluttered_50",
+                     "metric": "claim", "mean": float(claim_315), "std": 0.0, "n": len(seeds)})
+    ExperimentResult("figure_3_15", PROFILE, seeds, rows_315, wall,
+                     "make reproduce (notebooks/03e_pipeline.py)").save()
+    print("saved results/figure_3_13.json and results/figure_3_15.json")
+
+# %% [markdown]
+# ## Real time?
+#
+# `benchmarks/nav_latency.py` times one control step at batch 1 (the local CNP's input row, the
+# RND score, the hysteresis and the local CNP's velocity) and one global plan, against the
+# general `predict` API measured in the same run. Run it with
+# `OMP_NUM_THREADS=1 .venv/bin/python benchmarks/nav_latency.py`.
+#
+# ## Summary
+#
+# * The pipeline of thesis Figure 3.1 is one world controller: global CNP → via points → local
+#   CNP, RND watching every input row, the SFM taking over above a threshold and handing back
+#   after a hysteresis, and re-planning when blocked.
+# * Figure 3.13 and Figure 3.15 come out as printed above; the chapter page and the report put
+#   them beside the thesis.
+#
+# ## Exercises
+#
+# 1. Set the hysteresis' switch-back level equal to the threshold (no hysteresis) and count the
+#    hand-overs per test in the cluttered suite. What does chattering do to the path?
+# 2. Halve and double `via_spacing`. Which metric of Figure 3.13 is most sensitive, and why?
+# 3. Replace the global CNP by a straight line (a planner whose `plan` returns the segment from
+#    start to goal). How much of the pipeline's distance from people comes from the global
+#    controller, and how much from the local one?
+# 4. Make the pedestrians ignore the robot (`SocialNavEnv(peds_react_to_robot=False)`) and rerun
+#    Figure 3.13. Which method suffers more?
+
+# %%
+print(f"notebook wall time {time.perf_counter() - t_start:.1f} s ({lfdbook.__version__})")
