@@ -73,7 +73,7 @@ TARGETS: list[Target] = [
     *_table("table_3_1", "Table 3.1", "pzic", ("table_3_1_tests",), {
         "SFM": [0.0], "CNP-sim": [0.0], "CNP-SCAND-like": [3.0]}, abs_tol=1.0),
     *[
-        Target("table_3_2", "Table 3.2", f"CNP-D{d}", "crowd_50", metric, value,
+        Target("table_3_2", "Table 3.2", f"CNP-D{d}", "cluttered_50", metric, value,
                abs_tol=1.0 if metric != "ade" else 0.005)
         for d, values in {50: (5, 0.17, 5, 5), 250: (4, 0.30, 5, 6), 500: (0, 1.12, 5, 10),
                           1000: (0, 0.25, 4, 7), 1500: (0, 0.96, 0, 0)}.items()

@@ -45,7 +45,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from lfdbook.nav import local_controller as lc
-from lfdbook.nav import metrics, plots
+from lfdbook.nav import metrics, plots, view3d
 from lfdbook.nav.learning import cached_model
 from lfdbook.nav.scenarios import book_suite
 from lfdbook.nav.sfm import SFMController
@@ -347,6 +347,14 @@ plt.tight_layout()
 plt.show()
 
 # %% [markdown]
+# The Figure 3.11 run in 3-D (drag to orbit): the robot steers round the person walking
+# across its path.
+
+# %%
+view3d.episode_scene(first_interesting(evasive["crossing_horizontal", "CNP-sim"][0]),
+                     title="Figure 3.11: CNP-sim and a person walking across")
+
+# %% [markdown]
 # ## Table 3.1: comparison of the local controllers (Section 3.3.3)
 #
 # The 25 tests of `table_3_1.json`: a 13 m walk past one standing person. ADE is the deviation
@@ -495,6 +503,47 @@ if PROFILE != "smoke":
 # neither table supports a trend in ADE.
 
 # %% [markdown]
+# ### The same study in clutter
+#
+# The crowds never push the local CNP into a collision, so they cannot show the thesis'
+# collision column. The cluttered suite of notebook 3d (`cluttered_50`: 8 to 14 people standing
+# on the way, dense enough that the CNP meets states it never saw) can: here every controller
+# drives straight at the task's goal, with no global plan and no failure prediction.
+
+# %%
+t32c = lc.table_3_2(PROFILE, sizes, suite=suite("cluttered_50"), seed=SEED, env=world,
+                    dataset="cluttered_50")
+count_c = t32c.extra["collision_count"]
+print(f"{'D':>6s} {'collisions':>11s} {'IZIC':>6s} {'PZIC':>6s} {'success':>8s}"
+      f"   thesis: collisions, IZIC, PZIC")
+for d in sizes:
+    s = t32c.summaries[f"CNP-D{d}"]
+    ref = lc.THESIS_TABLE_3_2.get(d)
+    ref_text = f"{ref['collisions']}, {ref['izic']}, {ref['pzic']}" if ref else ""
+    print(f"{d:6d} {count_c[f'CNP-D{d}']:11d} {s['izic'].mean:6.2f} {s['pzic'].mean:6.2f} "
+          f"{s.success_rate:8.0%}   {ref_text}")
+fig, ax = plt.subplots(figsize=(6, 3.5))
+ax.plot(sizes, [count_c[f"CNP-D{d}"] for d in sizes], "o-", label="collisions")
+ax.plot(sizes, [t32c.summaries[f"CNP-D{d}"]["pzic"].mean for d in sizes], "s--",
+        label="personal-zone entries per test")
+ax.set(xlabel="demonstrations D", xscale="log",
+       title=f"Table 3.2 in clutter ({len(suite('cluttered_50'))} tests)")
+ax.legend()
+plt.show()
+
+# %%
+if PROFILE != "smoke":
+    first, last = count_c[f"CNP-D{sizes[0]}"], count_c[f"CNP-D{sizes[-1]}"]
+    assert last <= first, count_c  # collisions do not rise with D
+
+# %% [markdown]
+# In clutter the small set shows the thesis' failure: trained on 50 demonstrations, the CNP
+# walks into people, while the larger sets stop short of them instead (few collisions, but
+# many time-outs; the success column). Personal-zone entries fall as $D$ grows, as in the
+# thesis. Notebook 3d measures how the failure predictor catches the states behind these
+# collisions, and 3e how the whole pipeline fares in the same scenes.
+
+# %% [markdown]
 # ## Saving the tables
 
 # %%
@@ -508,7 +557,8 @@ if PROFILE == "full":
     wall = time.perf_counter() - notebook_start
     ExperimentResult("table_3_1", PROFILE, [SEED], t31.rows, t31.wall_s,
                      "make reproduce (notebooks/03c_local_controller.py)").save(out)
-    ExperimentResult("table_3_2", PROFILE, [SEED], t32.rows, t32.wall_s,
+    ExperimentResult("table_3_2", PROFILE, [SEED], t32.rows + t32c.rows,
+                     t32.wall_s + t32c.wall_s,
                      "make reproduce (notebooks/03c_local_controller.py)").save(out)
     print(f"saved results/table_3_1.json and results/table_3_2.json ({wall:.0f} s so far)")
 print(f"notebook ran in {time.perf_counter() - notebook_start:.0f} s")

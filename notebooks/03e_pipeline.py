@@ -305,6 +305,7 @@ if PROFILE != "smoke":
 
 # %%
 if PROFILE == "full":
+    from lfdbook.harness import RESULTS_DIR
     from lfdbook.results import ExperimentResult
 
     wall = time.perf_counter() - t_start
@@ -312,15 +313,17 @@ if PROFILE == "full":
     for name, rows in (("pipeline", pipe_rows), ("A*+EB", astar_rows)):
         for key, (mean, std, n) in px.summarise(rows).items():
             rows_313.append({"method": name, "dataset": "crowd_50", "metric": key,
-                             "mean": mean, "std": std, "n": n})
+                             "mean": mean, "std": std if np.isfinite(std) else 0.0, "n": n})
     rows_313.append({"method": "pipeline vs A*+EB", "dataset": "crowd_50", "metric": "claim",
                      "mean": float(claim_313), "std": 0.0, "n": len(seeds)})
     for key in labels:
-        rows_313.append({"method": "pipeline vs A*+EB", "dataset": "crowd_50",
-                         "metric": f"welch_p_{key}", "mean": tests313["welch"][key].pvalue,
-                         "std": 0.0, "n": len(pipe_rows)})
+        p = tests313["welch"][key].pvalue
+        if np.isfinite(p):  # nan when both methods never enter a zone
+            rows_313.append({"method": "pipeline vs A*+EB", "dataset": "crowd_50",
+                             "metric": f"welch_p_{key}", "mean": p, "std": 0.0,
+                             "n": len(pipe_rows)})
     ExperimentResult("figure_3_13", PROFILE, seeds, rows_313, wall,
-                     "make reproduce (notebooks/03e_pipeline.py)").save()
+                     "make reproduce (notebooks/03e_pipeline.py)").save(RESULTS_DIR)
     rows_315 = []
     for name in variants:
         per_seed = {k: [fig315[s][name]["summary"][k] for s in seeds]
@@ -332,13 +335,14 @@ if PROFILE == "full":
                              "n": len(seeds)})
         rows = [r for s in seeds for r in fig315[s][name]["rows"]]
         for key, (mean, std, n) in px.summarise(rows).items():
-            if key != "collision":
+            if key != "collision" and np.isfinite(mean):
                 rows_315.append({"method": name, "dataset": "cluttered_50", "metric": key,
-                                 "mean": mean, "std": std, "n": n})
+                                 "mean": mean, "std": std if np.isfinite(std) else 0.0,
+                                 "n": n})
     rows_315.append({"method": "failure prediction", "dataset": "cluttered_50",
                      "metric": "claim", "mean": float(claim_315), "std": 0.0, "n": len(seeds)})
     ExperimentResult("figure_3_15", PROFILE, seeds, rows_315, wall,
-                     "make reproduce (notebooks/03e_pipeline.py)").save()
+                     "make reproduce (notebooks/03e_pipeline.py)").save(RESULTS_DIR)
     print("saved results/figure_3_13.json and results/figure_3_15.json")
 
 # %% [markdown]

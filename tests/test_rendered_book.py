@@ -36,7 +36,8 @@ def test_book_has_index_tour_and_report(smoke_book):
     assert "not yet reproduced" in report and "Table 4.1" in report
 
 
-@pytest.mark.parametrize("page,scenes", [("05b_adroit_hammer", 3), ("05c_ur10_bottle", 3)])
+@pytest.mark.parametrize("page,scenes", [("03c_local_controller", 1), ("03e_pipeline", 1),
+                                         ("05b_adroit_hammer", 3), ("05c_ur10_bottle", 3)])
 def test_robot_chapters_show_their_3d_scenes(smoke_book, page, scenes):
     html = (smoke_book / "executed" / f"{page}.html").read_text()
     assert html.count('class="lfdbook-meshcat"') == scenes

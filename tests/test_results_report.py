@@ -103,7 +103,7 @@ def test_targets_carry_the_thesis_numbers():
     assert by_key[("table_5_1", "PEMP", "complex", "whole_trajectory_error")].thesis == 0.006
     key = ("table_3_1", "CNP-SCAND-like", "table_3_1_tests", "time_to_goal")
     assert by_key[key].thesis == 69.86
-    assert by_key[("table_3_2", "CNP-D500", "crowd_50", "pzic")].thesis == 10
+    assert by_key[("table_3_2", "CNP-D500", "cluttered_50", "pzic")].thesis == 10
     assert len(by_key) == len(TARGETS)  # keys are unique
 
 

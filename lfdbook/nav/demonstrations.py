@@ -63,6 +63,7 @@ __all__ = [
     "local_dataset",
     "local_features_from_observation",
     "local_layout",
+    "resample_path",
     "simulate_sfm_demonstrations",
     "to_global_frame",
 ]
@@ -552,7 +553,7 @@ def global_context(start, goal, ped_pos, ped_vel=None, *, k_peds: int = 5,
     return gamma
 
 
-def _resample(pos: np.ndarray, n_steps: int) -> np.ndarray:
+def resample_path(pos: np.ndarray, n_steps: int) -> np.ndarray:
     """Linear interpolation of (T, d) samples onto ``n_steps`` evenly spaced normalised times."""
     src = np.linspace(0.0, 1.0, pos.shape[0])
     dst = np.linspace(0.0, 1.0, n_steps)
@@ -590,7 +591,7 @@ def global_dataset(episodes, n_steps: int = 100, *, k_peds: int = 5, frame: str 
     Y = np.empty((len(eps), n_steps, 2))
     context = []
     for i, tr in enumerate(eps):
-        Y[i] = to_global_frame(_resample(tr.robot, n_steps), tr.start, tr.goal, frame)
+        Y[i] = to_global_frame(resample_path(tr.robot, n_steps), tr.start, tr.goal, frame)
         context.append(global_context(tr.start, tr.goal, tr.peds[0], tr.ped_vel[0],
                                       k_peds=k_peds, frame=frame,
                                       include_ped_velocity=include_ped_velocity))

@@ -520,8 +520,8 @@ def score_plans(means, suite, *, speed: float = NOMINAL_ROBOT_SPEED, dt: float =
     means = as_array("means", means, ndim=3, last_dim=2)
     if not isinstance(suite, Sequence) or len(suite) != means.shape[0]:
         raise ValueError(f"suite must be a sequence of {means.shape[0]} scenarios (one per plan)")
-    intimate, personal = metrics._zones(zones)
-    h_intimate, h_personal = metrics._zones(hall_zones)
+    intimate, personal = metrics.check_zones(zones)
+    h_intimate, h_personal = metrics.check_zones(hall_zones)
     out = {k: np.empty(means.shape[0]) for k in SCORE_KEYS}
     for i, (path, sc) in enumerate(zip(means, suite, strict=True)):
         timed = timed_path(path, speed, dt)
@@ -638,14 +638,14 @@ def demonstrator_plans(suite, n_steps: int = N_STEPS) -> np.ndarray:
     spaced normalised times, the form of a plan, so :func:`score_plans` treats it like one.
     About 60 ms per scene.
     """
-    from lfdbook.nav.demonstrations import _resample
+    from lfdbook.nav.demonstrations import resample_path
     from lfdbook.nav.sfm import ROBOT_SFM, SFMController
     from lfdbook.nav.world import SocialNavEnv, rollout
 
     n_steps = check_positive_int("n_steps", n_steps, minimum=2)
     env = SocialNavEnv()
     controller = SFMController.for_env(env, ROBOT_SFM)
-    return np.stack([_resample(rollout(env, controller, sc).robot, n_steps) for sc in suite])
+    return np.stack([resample_path(rollout(env, controller, sc).robot, n_steps) for sc in suite])
 
 
 def straight_line_plans(suite, n_steps: int = N_STEPS) -> np.ndarray:

@@ -49,6 +49,7 @@ __all__ = [
     "aggregate",
     "average_acceleration",
     "average_jerk",
+    "check_zones",
     "closest_distance",
     "collisions",
     "episode_metrics",
@@ -100,7 +101,8 @@ def _peds(peds, n_steps: int) -> np.ndarray:
     return arr
 
 
-def _zones(zones) -> tuple[float, float]:
+def check_zones(zones) -> tuple[float, float]:
+    """``(intimate, personal)`` radii [m] from ``zones``; a clear error unless 0 < a < b."""
     try:
         intimate, personal = zones
     except (TypeError, ValueError) as exc:
@@ -552,7 +554,7 @@ def episode_metrics(robot, peds, dt, start, goal, *, goal_radius: float = DEFAUL
     p = _robot(robot, min_steps=4)
     q = _peds(peds, p.shape[0])
     dt = check_positive_float("dt", dt)
-    intimate, personal = _zones(zones)
+    intimate, personal = check_zones(zones)
     if time_limit is not None:
         time_limit = check_positive_float("time_limit", time_limit)
     ttg = time_to_goal(p, goal, dt, goal_radius)

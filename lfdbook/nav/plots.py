@@ -44,7 +44,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch, Rectangle
 
 from lfdbook._validation import check_positive_float
-from lfdbook.nav.metrics import THESIS_ZONES, _zones, nearest_pedestrian_distance
+from lfdbook.nav.metrics import THESIS_ZONES, check_zones, nearest_pedestrian_distance
 from lfdbook.nav.world import Episode
 
 __all__ = [
@@ -283,7 +283,7 @@ def plot_episode(episode: Episode, ax: Axes | None = None, *, zones=THESIS_ZONES
         ``show_zones_at`` is out of range.
     """
     episode = _check_episode(episode)
-    intimate, personal = _zones(zones)
+    intimate, personal = check_zones(zones)
     time_colour = _check_bool("time_colour", time_colour)
     speed_colour = _check_bool("speed_colour", speed_colour)
     colorbar = _check_bool("colorbar", colorbar)
@@ -406,7 +406,7 @@ def plot_distance_to_people(episode: Episode, ax: Axes | None = None, *, zones=T
         As :func:`plot_episode` for ``episode``, ``ax`` and ``zones``.
     """
     episode = _check_episode(episode)
-    intimate, personal = _zones(zones)
+    intimate, personal = check_zones(zones)
     legend = _check_bool("legend", legend)
     ax = _check_ax(ax, figsize=(7, 3.4), layout="constrained")
     d = nearest_pedestrian_distance(episode.robot, episode.peds)
