@@ -208,6 +208,15 @@ plt.tight_layout()
 plt.show()
 
 # %% [markdown]
+# The thesis' pattern holds here: the pipeline keeps more room and spends less time in
+# people's personal zones than A\* + Elastic Bands, on the same tasks, and both reach every
+# goal. The reason is visible in the plots of 3a and 3c: the planner inflates each person by a
+# fixed margin and then takes the shortest way along that margin, while the learned
+# controllers copy the SFM demonstrator, which starts to give way earlier. Neither method enters
+# an intimate zone in these crowds, so those rows are zero for both. In `full` the pipeline's
+# rows pool three training seeds on the same 50 tasks (150 runs against the planner's 50; A\* +
+# EB is deterministic), so the p-values treat seeds as extra runs of the same tasks.
+#
 # ## Figure 3.15: what failure prediction buys in clutter
 #
 # Thesis Section 3.3.5 runs 50 tests among randomly placed people, dense enough that the local
@@ -279,6 +288,29 @@ plt.tight_layout()
 plt.show()
 
 # %% [markdown]
+# What the table shows, against the thesis:
+#
+# * **Without failure prediction** some cluttered tests end in a collision (the thesis: 14 of
+#   50). The RND, only watching, flagged each of those collisions at least a second before it
+#   happened (the *warned* column): the states that precede them are ones the local CNP never
+#   saw.
+# * **With RND** the SFM takes over in those states and the collisions are gone, as in the
+#   thesis ("avoiding collisions altogether"). Personal-zone *entries* rise, the effect the
+#   thesis explains: runs that used to stop at a collision now go on past people, and the
+#   hand-overs add entries. The time spent in personal zones falls, because the SFM keeps its
+#   distance once it drives.
+# * **With the GAN** almost nothing is flagged and the collisions stay: its discriminator
+#   separates these states only weakly (ROC AUC about 0.6–0.7 in 3d), and at a threshold with a
+#   1 % false-alarm rate it stays silent. The thesis, too, preferred RND for its stability.
+# * "Flagged" counts every test with at least one flagged state; at a per-step false-alarm rate
+#   of 1 %, a run of several hundred steps almost always has one, so this column is not the
+#   thesis' "14 tests extrapolated". The *warned* column is the meaningful one.
+# * Why the local CNP collides inside the pipeline more often than when it drives straight to
+#   the goal (Table 3.2 in clutter, notebook 3c): it learned from the SFM's whole runs, where a
+#   goal 1.5 m away means "arriving", and people rarely stand there. The pipeline's via points
+#   are always that close, so the CNP reacts less to people than on its own; failure prediction
+#   is what makes this combination safe.
+#
 # ## How the numbers compare with the thesis
 #
 # The checks below state the thesis' claims as tests on this run.
@@ -358,8 +390,14 @@ if PROFILE == "full":
 # * The pipeline of thesis Figure 3.1 is one world controller: global CNP → via points → local
 #   CNP, RND watching every input row, the SFM taking over above a threshold and handing back
 #   after a hysteresis, and re-planning when blocked.
-# * Figure 3.13 and Figure 3.15 come out as printed above; the chapter page and the report put
-#   them beside the thesis.
+# * Figure 3.13 reproduces: among walking people the pipeline keeps larger distances and makes
+#   fewer, shorter personal-zone intrusions than A\* + Elastic Bands (Welch's t-test and a
+#   z-test, p < 0.05).
+# * Figure 3.15 reproduces with RND: the collisions of the unguarded pipeline in clutter are
+#   flagged in advance and avoided, and intrusion counts rise as the thesis explains. The GAN
+#   detector does not help here.
+# * One control step takes well under a millisecond (`benchmarks/nav_latency.py`); the report
+#   page puts these numbers beside the thesis.
 #
 # ## Exercises
 #
