@@ -46,6 +46,7 @@ from matplotlib.collections import LineCollection
 import lfdbook
 from lfdbook.nav import failure as fl
 from lfdbook.nav import plots
+from lfdbook.nav.local_controller import trained_local_controller
 from lfdbook.nav.metrics import THESIS_ZONES
 from lfdbook.nav.scenarios import book_suite
 from lfdbook.nav.sfm import SFMController
@@ -419,18 +420,9 @@ def safe(primary, det):
                              hysteresis=fl.Hysteresis(det.threshold, det.threshold / 2, 10))
 
 
-try:
-    from lfdbook.nav.local_controller import trained_local_controller
-
-    cnp = trained_local_controller("sim", PROFILE)
-except ImportError as exc:  # the local controller's module is not there
-    cnp = None
-    print("no local CNP available:", exc)
-
-primaries = {"straight line": ViaPoint(fl.StraightLineController(1.0))}
-if cnp is not None:
-    primaries["CNP"] = ViaPoint(cnp)
-lead = primaries["CNP" if cnp is not None else "straight line"]
+cnp = trained_local_controller("sim", PROFILE)  # notebook 3c's local CNP
+primaries = {"straight line": ViaPoint(fl.StraightLineController(1.0)), "CNP": ViaPoint(cnp)}
+lead = primaries["CNP"]
 scene, n_scan = clutter_suite[0], by_profile(PROFILE, smoke=2, quick=15, full=15)
 for sc in clutter_suite[:n_scan]:
     if rollout(world, lead, sc).collision and not rollout(world, safe(lead, rnd[SEED]),
@@ -514,13 +506,12 @@ if PROFILE != "smoke":
         assert 0 < watched.fallback_steps < ep.num_steps, name
     alone, ep, _ = runs["straight line"]
     assert alone.collision and not ep.collision, (alone.outcome, ep.outcome)
-    if cnp is not None:  # the scan found a scene where the watchman prevents a CNP collision
-        alone, ep, watched = runs["CNP"]
-        assert alone.collision and not ep.collision, (alone.outcome, ep.outcome)
-        # real runs: 2 hand-overs with hysteresis, 74 with a plain threshold (quick); 12 and 46
-        # (full)
-        assert plain["CNP"][1].switches > 2 * watched.switches, (plain["CNP"][1].switches,
-                                                                 watched.switches)
+    alone, ep, watched = runs["CNP"]  # the scan found a scene where the watchman helps
+    assert alone.collision and not ep.collision, (alone.outcome, ep.outcome)
+    # real runs: 2 hand-overs with hysteresis, 74 with a plain threshold (quick); 12 and 46
+    # (full)
+    assert plain["CNP"][1].switches > 2 * watched.switches, (plain["CNP"][1].switches,
+                                                             watched.switches)
 
 # %% [markdown]
 # ## Speed
