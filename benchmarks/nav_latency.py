@@ -6,7 +6,9 @@ Measures, at batch 1 on this machine, in one process:
   input row from the observation, the RND score of that row, the hysteresis update and the
   local CNP's velocity (:meth:`LocalCNPController.velocity`, the conditioning latent cached);
 * ``pipeline __call__``: the whole :class:`~lfdbook.nav.pipeline.NavigationPipeline` step as
-  :func:`~lfdbook.nav.world.rollout` calls it (via-point bookkeeping and the blocked test too);
+  :func:`~lfdbook.nav.world.rollout` calls it (via-point bookkeeping and the blocked test too),
+  replayed from a reset pass after pass; re-plans on the way are included, the first plan of a
+  pass is not;
 * ``global plan``: one whole trajectory from the global CNP (:meth:`GlobalPlanner.plan`);
 * the **baseline** measured in the same run: the same velocity through the general conditioning
   API, ``CNMP.predict`` (input validation, re-encoding the conditioning observation each call),
@@ -127,8 +129,17 @@ def main(argv=None) -> int:
 
     base = timings(control_step_baseline, [(o,) for o, _ in pairs], args.repeats)
 
-    pipe.reset()
-    whole = timings(pipe, pairs, args.repeats)
+    # the whole pipeline step, replayed pass by pass from a reset (its first call of each pass
+    # makes the global plan, which is timed separately below, so it is left out here)
+    whole = []
+    while len(whole) < args.repeats:
+        pipe.reset()
+        pipe(*pairs[0])
+        for obs, info in pairs[1:]:
+            t0 = time.perf_counter()
+            pipe(obs, info)
+            whole.append(time.perf_counter() - t0)
+    whole = np.array(whole[:args.repeats]) * 1e3
 
     start = np.asarray(scenario.start, float)
     peds = np.asarray(scenario.ped_pos, float)

@@ -171,19 +171,26 @@ for s in seeds:
     fig313[s] = px.figure_3_13(make_pipeline(s), lambda env: AStarElasticBands(env), crowd)
 pipe_rows = [r for s in seeds for r in fig313[s]["rows"]["pipeline"]]
 astar_rows = fig313[seeds[0]]["rows"]["A*+EB"]  # deterministic: the same for every seed
-tests313 = px.compare_methods(pipe_rows, astar_rows)
+# the same 50 tasks for both: pair them (each task's pipeline value averaged over the seeds)
+paired313 = px.paired_by_task([fig313[s]["rows"]["pipeline"] for s in seeds], astar_rows)
 labels = {"closest_distance": "closest distance [m]", "izic": "intimate entries",
           "pzic": "personal entries", "intimate_duration": "time in intimate zone [s]",
           "personal_duration": "time in personal zone [s]"}
-print(f"{'':28s}{'pipeline':>18s}{'A* + EB':>18s}{'Welch p':>11s}")
+print(f"{'':28s}{'pipeline':>18s}{'A* + EB':>18s}{'paired t p':>12s}{'Wilcoxon p':>12s}")
 for key, name in labels.items():
     a, b = px.summarise(pipe_rows)[key], px.summarise(astar_rows)[key]
     print(f"{name:28s}{a[0]:10.3f} ± {a[1]:5.3f}{b[0]:10.3f} ± {b[1]:5.3f}"
-          f"{tests313['welch'][key].pvalue:11.2g}")
+          f"{paired313[key]['t_pvalue']:12.2g}{paired313[key]['wilcoxon_pvalue']:12.2g}")
+# the thesis' unpaired tests, on one seed's runs: Welch's t-test and the z-test on "at least
+# one entry into the zone"
+tests313 = px.compare_methods(fig313[seeds[0]]["rows"]["pipeline"], astar_rows)
 for key in ("izic", "pzic"):
     z = tests313["z"][key]
-    print(f"episodes with an entry into the {'intimate' if key == 'izic' else 'personal'} zone: "
-          f"pipeline {z.p_a:.2f}, A* + EB {z.p_b:.2f} (z-test p = {z.pvalue:.2g})")
+    print(f"seed {seeds[0]}, tasks with an entry into the "
+          f"{'intimate' if key == 'izic' else 'personal'} zone: pipeline {z.p_a:.2f}, "
+          f"A* + EB {z.p_b:.2f} (z-test p = {z.pvalue:.2g})")
+print(f"seed {seeds[0]}, closest distance: Welch p = "
+      f"{tests313['welch']['closest_distance'].pvalue:.2g}")
 for name, rows in (("pipeline", pipe_rows), ("A* + EB", astar_rows)):
     s = px.summarise(rows)
     print(f"{name}: success {s['success'][0]:.2f}, collisions {s['collision'][0]:.2f} per task")
@@ -208,14 +215,16 @@ plt.tight_layout()
 plt.show()
 
 # %% [markdown]
-# The thesis' pattern holds here: the pipeline keeps more room and spends less time in
-# people's personal zones than A\* + Elastic Bands, on the same tasks, and both reach every
-# goal. The reason is visible in the plots of 3a and 3c: the planner inflates each person by a
-# fixed margin and then takes the shortest way along that margin, while the learned
-# controllers copy the SFM demonstrator, which starts to give way earlier. Neither method enters
-# an intimate zone in these crowds, so those rows are zero for both. In `full` the pipeline's
-# rows pool three training seeds on the same 50 tasks (150 runs against the planner's 50; A\* +
-# EB is deterministic), so the p-values treat seeds as extra runs of the same tasks.
+# In our `quick` and `full` runs the thesis' pattern holds (the checks at the end of the
+# notebook test it): the pipeline keeps more room and spends less time in people's personal
+# zones than A\* + Elastic Bands on the same tasks, and reaches its goal as often. The reason is
+# visible in the plots of 3a and 3c: the planner inflates each person by a fixed margin and then
+# takes the shortest way along that margin, while the learned controllers copy the SFM
+# demonstrator, which starts to give way earlier. Where the intimate-zone rows are zero for both
+# methods (as in those runs), their tests say nothing (`nan`). In `full` the pipeline's
+# rows hold three training seeds on the same 50 tasks (A\* + EB is deterministic), so the
+# tests first average each task over the seeds and then pair the tasks: the 50 tasks, not the
+# 150 runs, are the independent units.
 #
 # ## Figure 3.15: what failure prediction buys in clutter
 #
@@ -239,18 +248,25 @@ print(f"{'':8s}{'collisions':>11s}{'warned':>8s}{'flagged':>9s}{'success':>9s}"
       f"{'IZIC':>7s}{'PZIC':>7s}{'t intimate':>11s}{'t personal':>11s}")
 
 
-def per_seed(name, key):
+def seed_mean(name, key):
     return np.mean([fig315[s][name]["summary"][key] for s in seeds])
 
 
+summary315 = {}
 for name in variants:
     rows = [r for s in seeds for r in fig315[s][name]["rows"]]
-    sm = px.summarise(rows)
-    print(f"{name:8s}{per_seed(name, 'collisions'):11.1f}{per_seed(name, 'warned_collisions'):8.1f}"
-          f"{per_seed(name, 'extrapolated'):9.1f}{sm['success'][0]:9.2f}{sm['izic'][0]:7.2f}"
+    sm = summary315[name] = px.summarise(rows)
+    print(f"{name:8s}{seed_mean(name, 'collisions'):11.1f}"
+          f"{seed_mean(name, 'warned_collisions'):8.1f}"
+          f"{seed_mean(name, 'extrapolated'):9.1f}{sm['success'][0]:9.2f}{sm['izic'][0]:7.2f}"
           f"{sm['pzic'][0]:7.2f}{sm['intimate_duration'][0]:11.2f}{sm['personal_duration'][0]:11.2f}")
-print("collisions, warned (collisions flagged at least 1 s before they happened) and flagged "
-      "(tests with any flagged state): tests per seed; the rest: means per test")
+print("collisions, warned (collisions the detector had been flagging without a break for at "
+      "least 1 s when they happened) and flagged (tests with any flagged state): tests per seed; "
+      "the rest: means per test")
+fallback_share = {n: np.mean([r["fallback_fraction"] for s in seeds
+                              for r in fig315[s][n]["rows"]]) for n in ("GAN", "RND")}
+print(f"share of steps driven by the SFM: GAN {fallback_share['GAN']:.1%}, "
+      f"RND {fallback_share['RND']:.1%}")
 
 # %%
 fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
@@ -288,20 +304,21 @@ plt.tight_layout()
 plt.show()
 
 # %% [markdown]
-# What the table shows, against the thesis:
+# What the table shows, against the thesis (the statements below describe our `quick` and
+# `full` runs; the checks after this cell test the main ones):
 #
 # * **Without failure prediction** some cluttered tests end in a collision (the thesis: 14 of
-#   50). The RND, only watching, flagged each of those collisions at least a second before it
-#   happened (the *warned* column): the states that precede them are ones the local CNP never
-#   saw.
+#   50). The watching RND had been flagging the states before most of them for a second or more
+#   when they happened (the *warned* column): they are states the local CNP never saw.
 # * **With RND** the SFM takes over in those states and the collisions are gone, as in the
 #   thesis ("avoiding collisions altogether"). Personal-zone *entries* rise, the effect the
 #   thesis explains: runs that used to stop at a collision now go on past people, and the
 #   hand-overs add entries. The time spent in personal zones falls, because the SFM keeps its
 #   distance once it drives.
-# * **With the GAN** almost nothing is flagged and the collisions stay: its discriminator
-#   separates these states only weakly (ROC AUC about 0.6–0.7 in 3d), and at a threshold with a
-#   1 % false-alarm rate it stays silent. The thesis, too, preferred RND for its stability.
+# * **With the GAN** the SFM hardly ever drives (see the share printed above) and the
+#   collisions stay: its discriminator separates these states only weakly (ROC AUC about
+#   0.6–0.7 in 3d), and at a threshold with a 1 % false-alarm rate it rarely fires where it
+#   matters. The thesis, too, preferred RND for its stability.
 # * "Flagged" counts every test with at least one flagged state; at a per-step false-alarm rate
 #   of 1 %, a run of several hundred steps almost always has one, so this column is not the
 #   thesis' "14 tests extrapolated". The *warned* column is the meaningful one.
@@ -316,21 +333,23 @@ plt.show()
 # The checks below state the thesis' claims as tests on this run.
 
 # %%
-w = tests313["welch"]
+pt = paired313
 success = {k: px.summarise(v)["success"][0] for k, v in (("pipeline", pipe_rows),
                                                           ("A*+EB", astar_rows))}
 claim_313 = bool(
-    w["closest_distance"].mean_a > w["closest_distance"].mean_b
-    and w["closest_distance"].pvalue < 0.05
-    and all(w[k].mean_a < w[k].mean_b for k in ("pzic", "personal_duration"))
+    pt["closest_distance"]["mean_a"] > pt["closest_distance"]["mean_b"]
+    and all(pt[k]["mean_a"] < pt[k]["mean_b"] for k in ("pzic", "personal_duration"))
+    and all(pt[k]["t_pvalue"] < 0.05 for k in ("closest_distance", "pzic", "personal_duration"))
     and success["pipeline"] >= 0.9 * success["A*+EB"])
-col = {n: np.mean([fig315[s][n]["summary"]["collisions"] for s in seeds]) for n in variants}
-claim_315 = bool(col["RND"] < col["no FP"])
+col = {n: seed_mean(n, "collisions") for n in variants}
+entries_rise = bool(summary315["RND"]["pzic"][0] > summary315["no FP"]["pzic"][0])
+claim_315 = bool(col["RND"] < col["no FP"] and col["RND"] <= 1 and entries_rise)
 print(f"Figure 3.13 pipeline farther from people and fewer, shorter personal intrusions than "
       f"A* + EB, reaching the goal about as often (success {success['pipeline']:.2f} against "
       f"{success['A*+EB']:.2f}): {claim_313}")
-print(f"Figure 3.15 fewer collisions with RND than without failure prediction: {claim_315} "
-      f"({col['no FP']:.1f} -> {col['RND']:.1f})")
+print(f"Figure 3.15 fewer collisions with RND than without failure prediction (at most one "
+      f"per seed), and more personal-zone entries: {claim_315} ({col['no FP']:.1f} -> "
+      f"{col['RND']:.1f} collisions; entries rise: {entries_rise})")
 if PROFILE != "smoke":
     assert claim_313, "the pipeline no longer keeps more distance than A* + EB"
     assert claim_315, "failure prediction no longer reduces collisions in clutter"
@@ -349,19 +368,19 @@ if PROFILE == "full":
     rows_313.append({"method": "pipeline vs A*+EB", "dataset": "crowd_50", "metric": "claim",
                      "mean": float(claim_313), "std": 0.0, "n": len(seeds)})
     for key in labels:
-        p = tests313["welch"][key].pvalue
+        p = paired313[key]["t_pvalue"]
         if np.isfinite(p):  # nan when both methods never enter a zone
             rows_313.append({"method": "pipeline vs A*+EB", "dataset": "crowd_50",
-                             "metric": f"welch_p_{key}", "mean": p, "std": 0.0,
-                             "n": len(pipe_rows)})
+                             "metric": f"paired_t_p_{key}", "mean": p, "std": 0.0,
+                             "n": paired313[key]["n"]})
     ExperimentResult("figure_3_13", PROFILE, seeds, rows_313, wall,
                      "make reproduce (notebooks/03e_pipeline.py)").save(RESULTS_DIR)
     rows_315 = []
     for name in variants:
-        per_seed = {k: [fig315[s][name]["summary"][k] for s in seeds]
-                    for k in ("collisions", "warned_collisions", "extrapolated",
-                              "extrapolated_and_collided")}
-        for k, v in per_seed.items():
+        by_seed = {k: [fig315[s][name]["summary"][k] for s in seeds]
+                   for k in ("collisions", "warned_collisions", "extrapolated",
+                             "extrapolated_and_collided")}
+        for k, v in by_seed.items():
             rows_315.append({"method": name, "dataset": "cluttered_50", "metric": k,
                              "mean": float(np.mean(v)), "std": float(np.std(v)),
                              "n": len(seeds)})
@@ -391,8 +410,8 @@ if PROFILE == "full":
 #   CNP, RND watching every input row, the SFM taking over above a threshold and handing back
 #   after a hysteresis, and re-planning when blocked.
 # * Figure 3.13 reproduces: among walking people the pipeline keeps larger distances and makes
-#   fewer, shorter personal-zone intrusions than A\* + Elastic Bands (Welch's t-test and a
-#   z-test, p < 0.05).
+#   fewer, shorter personal-zone intrusions than A\* + Elastic Bands on the same tasks (paired
+#   t-tests over the tasks, p < 0.05; the thesis' unpaired tests are printed for one seed).
 # * Figure 3.15 reproduces with RND: the collisions of the unguarded pipeline in clutter are
 #   flagged in advance and avoided, and intrusion counts rise as the thesis explains. The GAN
 #   detector does not help here.

@@ -224,3 +224,67 @@ def test_run_suite_records_pipeline_facts():
     assert fig["RND-like"]["summary"]["extrapolated"] == 1
     with pytest.raises(ValueError, match="empty"):
         px.run_suite(make, [])
+
+
+def test_final_flagged_run_counts_only_the_run_that_reaches_the_end():
+    assert px.final_flagged_run([True] + [False] * 99) == 0  # an early false alarm is no warning
+    assert px.final_flagged_run([False] * 90 + [True] * 10) == 10
+    assert px.final_flagged_run([True] * 5 + [False] + [True] * 3) == 3
+    assert px.final_flagged_run([True] * 4) == 4
+    assert px.final_flagged_run([]) == 0
+    with pytest.raises(ValueError, match="flagged"):
+        px.final_flagged_run(np.zeros((2, 2)))
+
+
+def test_paired_by_task_averages_seeds_before_pairing():
+    base = [_row(0.5, 0, 1, 0.0, 1.0), _row(0.6, 0, 1, 0.0, 1.2), _row(0.4, 0, 2, 0.0, 1.4),
+            _row(0.7, 0, 1, 0.0, 0.9)]
+    seed0 = [_row(0.9, 0, 0, 0.0, 0.1), _row(1.1, 0, 0, 0.0, 0.0), _row(0.8, 0, 1, 0.0, 0.3),
+             _row(1.0, 0, 0, 0.0, 0.2)]
+    seed1 = [_row(1.1, 0, 0, 0.0, 0.3), _row(0.9, 0, 0, 0.0, 0.2), _row(1.0, 0, 1, 0.0, 0.1),
+             _row(1.2, 0, 0, 0.0, 0.0)]
+    res = px.paired_by_task([seed0, seed1], base)
+    cd = res["closest_distance"]
+    assert cd["n"] == 4
+    assert cd["mean_a"] == pytest.approx(1.0) and cd["mean_b"] == pytest.approx(0.55)
+    from scipy import stats
+    a = np.array([1.0, 1.0, 0.9, 1.1])
+    assert cd["t_pvalue"] == pytest.approx(stats.ttest_rel(a, [0.5, 0.6, 0.4, 0.7]).pvalue)
+    assert np.isnan(res["izic"]["t_pvalue"])  # every difference is zero
+    with pytest.raises(ValueError, match="one row per task"):
+        px.paired_by_task([seed0[:3]], base)
+
+
+class NaNDetector:
+    threshold = 1.0
+
+    def score(self, row):
+        return float("nan")
+
+
+def test_nan_scores_hand_over_and_uncalibrated_detectors_are_refused():
+    env = SocialNavEnv(max_steps=5)
+    pipe = NavigationPipeline(StraightPlanner(), GoStraight(), detector=NaNDetector(),
+                              fallback=SFMController.for_env(env))
+    rollout(env, pipe, corridor(), max_steps=5)
+    assert pipe.log.fallback_steps == 5
+
+    class Uncalibrated(NearPed):
+        threshold = float("inf")
+
+    with pytest.raises(ValueError, match="calibrate"):
+        NavigationPipeline(StraightPlanner(), GoStraight(), detector=Uncalibrated(),
+                           fallback=SFMController.for_env(env))
+
+
+def test_local_speed_cap_is_respected():
+    class Fast(GoStraight):
+        max_speed = 0.3
+
+        def velocity(self, row):
+            return np.array([0.0, 5.0])
+
+    env = SocialNavEnv(max_steps=5)
+    pipe = NavigationPipeline(StraightPlanner(), Fast())
+    obs, info = env.reset(options={"scenario": corridor()})
+    assert np.hypot(*pipe(obs, info)) == pytest.approx(0.3)

@@ -5,7 +5,8 @@ in the world's controller protocol (``controller(obs, info) -> action``, ``reset
 
 1. **Global controller** (Section 3.2.1): at the start, and whenever the robot is blocked, a
    planner (e.g. :class:`lfdbook.nav.global_controller.GlobalPlanner`) generates a whole path
-   from the robot's position to the goal given the pedestrians it sees.
+   from the robot's position to the goal given the pedestrians' current positions (all of
+   them, from ``info``: a global planner works on the map of the scene, not on the sensor).
 2. **Via points**: points evenly spaced *in arc length* along that path (``via_spacing`` metres
    apart, the last one the goal itself; the thesis samples them "uniformly").
 3. **Local controller** (Section 3.2.2): a velocity from the relative position of the current via
@@ -163,6 +164,10 @@ class NavigationPipeline:
             raise TypeError("hysteresis must have an update(score) -> bool method")
         if detector is not None and hysteresis is None and not hasattr(detector, "threshold"):
             raise ValueError("detector has no threshold: give a hysteresis")
+        if detector is not None and hasattr(detector, "threshold") and not math.isfinite(
+                float(detector.threshold)):
+            raise ValueError(f"detector threshold is {detector.threshold}: calibrate the "
+                             "detector first (an infinite threshold never flags anything)")
         self.planner, self.local, self.detector = planner, local, detector
         self.fallback, self.hysteresis = fallback, hysteresis
         self.via_spacing = check_positive_float("via_spacing", via_spacing)
@@ -249,8 +254,8 @@ class NavigationPipeline:
             score = float(self.detector.score(row))
             if self.hysteresis is not None:
                 flag = bool(self.hysteresis.update(score))
-            else:
-                flag = score > float(self.detector.threshold)
+            else:  # a NaN score counts as unfamiliar, as in the hysteresis
+                flag = not score <= float(self.detector.threshold)
             use_fallback = flag and not self.monitor_only
         if use_fallback:
             aimed = dict(info)
@@ -258,6 +263,10 @@ class NavigationPipeline:
             action = np.asarray(self.fallback(obs, aimed), dtype=np.float64)
         else:
             action = np.asarray(self.local.velocity(row), dtype=np.float64)
+            cap = getattr(self.local, "max_speed", None)
+            speed = math.hypot(action[0], action[1])
+            if cap is not None and speed > cap:  # velocity() is the raw CNP mean
+                action = action * (cap / speed)
         self.log.mode.append("fallback" if use_fallback else "local")
         self.log.score.append(score)
         self.log.flagged.append(flag)

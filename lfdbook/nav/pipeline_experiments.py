@@ -26,8 +26,8 @@ from lfdbook.nav.metrics import THESIS_ZONES, metrics_of_episode
 from lfdbook.nav.stats import two_proportion_z_test, welch_t_test
 from lfdbook.nav.world import SocialNavEnv, rollout
 
-__all__ = ["COMPARED", "compare_methods", "figure_3_13", "figure_3_15", "run_suite", "values",
-           "summarise"]
+__all__ = ["COMPARED", "compare_methods", "final_flagged_run", "figure_3_13", "figure_3_15",
+           "paired_by_task", "run_suite", "summarise", "values"]
 
 #: The per-episode metrics of Figures 3.13 and 3.15 (closest distance, zone counts, durations).
 COMPARED = ("closest_distance", "izic", "pzic", "intimate_duration", "personal_duration")
@@ -41,8 +41,8 @@ def run_suite(make_controller: Callable[[SocialNavEnv], object], suite: Sequence
     Returns one dict per scenario: the metrics of :class:`~lfdbook.nav.metrics.EpisodeMetrics`,
     ``collision`` (bool), ``steps``, the ``episode`` itself and, when the controller has a
     pipeline ``log``: ``fallback_fraction``, ``switches``, ``replans``, ``extrapolated`` and
-    ``warning_time`` (seconds from the first flagged state to the end of the episode, 0 when
-    nothing was flagged).
+    ``warning_time`` (:func:`final_flagged_run` in seconds: how long the detector had been
+    flagging without a break when the episode ended, e.g. in a collision).
     """
     if not callable(make_controller):
         raise TypeError("make_controller must be a callable env -> controller")
@@ -58,13 +58,26 @@ def run_suite(make_controller: Callable[[SocialNavEnv], object], suite: Sequence
                    episode=episode)
         log = getattr(controller, "log", None)
         if log is not None and hasattr(log, "fallback_fraction"):
-            flagged = np.flatnonzero(log.flagged)
             row.update(fallback_fraction=log.fallback_fraction, switches=log.switches,
                        replans=log.replans, extrapolated=log.extrapolated,
-                       warning_time=(episode.num_steps - int(flagged[0])) * episode.dt
-                       if flagged.size else 0.0, log=log)
+                       warning_time=final_flagged_run(log.flagged) * episode.dt, log=log)
         rows.append(row)
     return rows
+
+
+def final_flagged_run(flagged) -> int:
+    """Steps in the unbroken run of flagged states that reaches the end of ``flagged``.
+
+    0 when the last step is not flagged: a false alarm long before a collision is not a
+    warning of it.
+    """
+    f = np.asarray(flagged, dtype=bool)
+    if f.ndim != 1:
+        raise ValueError(f"flagged must be 1-D, got shape {f.shape}")
+    if not f.size or not f[-1]:
+        return 0
+    calm = np.flatnonzero(~f)
+    return int(f.size - (calm[-1] + 1 if calm.size else 0))
 
 
 def values(rows: Sequence[Mapping], key: str) -> np.ndarray:
@@ -102,6 +115,39 @@ def compare_methods(rows_a: Sequence[Mapping], rows_b: Sequence[Mapping],
         a, b = values(rows_a, key) > 0, values(rows_b, key) > 0
         z[key] = two_proportion_z_test(int(a.sum()), a.size, int(b.sum()), b.size)
     return {"welch": welch, "z": z}
+
+
+def paired_by_task(rows_by_seed: Sequence[Sequence[Mapping]], baseline: Sequence[Mapping],
+                   keys=COMPARED) -> dict:
+    """Paired tests of a method run with several seeds against a baseline on the same tasks.
+
+    Each task's value is first averaged over the seeds (``rows_by_seed[s][i]`` is task ``i``
+    with seed ``s``), so the tasks, not the runs, are the independent units; then a paired
+    t-test and a Wilcoxon signed-rank test on the per-task differences (tasks where either side
+    is not finite, e.g. nobody in sight, are left out).  Returns ``{key: {"mean_a", "mean_b",
+    "n", "t_pvalue", "wilcoxon_pvalue"}}``; the p-values are two-sided and ``nan`` when every
+    difference is zero.
+    """
+    from scipy import stats
+
+    if not rows_by_seed or any(len(r) != len(baseline) for r in rows_by_seed):
+        raise ValueError("rows_by_seed must hold, per seed, one row per task of the baseline")
+    out = {}
+    for key in keys:
+        a = np.mean([values(rows, key) for rows in rows_by_seed], axis=0)
+        b = values(baseline, key)
+        keep = np.isfinite(a) & np.isfinite(b)
+        a, b = a[keep], b[keep]
+        d = a - b
+        if d.size < 2 or np.all(d == 0):
+            t_p = w_p = float("nan")
+        else:
+            t_p = float(stats.ttest_rel(a, b).pvalue)
+            w_p = float(stats.wilcoxon(a, b).pvalue)
+        out[key] = {"mean_a": float(a.mean()) if a.size else float("nan"),
+                    "mean_b": float(b.mean()) if b.size else float("nan"), "n": int(d.size),
+                    "t_pvalue": t_p, "wilcoxon_pvalue": w_p}
+    return out
 
 
 def figure_3_13(make_pipeline: Callable, make_baseline: Callable, suite: Sequence, *,
