@@ -546,6 +546,50 @@ else:
     print("the frame ablation runs in the full profile only")
 
 # %% [markdown]
+# ### 5. The training recipe: which observations, which loss
+#
+# Two things separate the CNP's training from the way it plans. In training it is conditioned on
+# 1 to 10 random points of the demonstrated path, which tell it how that path bends; when it
+# plans it only has the start and the goal. And its loss is the Gaussian negative
+# log-likelihood of Eq. 3.1, which can account for a hard stretch of a path (the bend around a
+# person) with a larger predicted spread instead of a better mean; the FFNN's squared error
+# cannot. `train_cnp_variant` changes one or both: observations fixed to the start and the goal,
+# and the mean trained with the squared error. A reduced setting (300 demonstrations, 600
+# iterations, the first 200 scenes; also `benchmarks/global_cnp_probe.py`):
+
+# %%
+if PROFILE != "smoke":
+    small = gc.global_training_set(300)
+    probe = {"FFNN-Adam": gc.GlobalPlanner(gc.train_ffnn(small, n_iters=600, seed=0,
+                                                         optimizer="adam", cosine=True), "ffnn")}
+    for endpoints in (False, True):
+        for mse in (False, True):
+            name = (f"CNP, {'start+goal' if endpoints else 'random 1-10'} obs., "
+                    f"{'MSE' if mse else 'NLL'}")
+            probe[name] = gc.GlobalPlanner(gc.train_cnp_variant(
+                small, endpoints=endpoints, mse=mse, n_iters=600, seed=0), "cnp")
+    recipe = gc.figure_3_9(probe, suite[:200], compare=("FFNN-Adam", "FFNN-Adam"))
+    print(f"{'':30s}{'closest [m]':>12s}{'through':>9s}{'goal error [m]':>16s}")
+    for name, s in recipe["per_scene"].items():
+        print(f"{name:30s}{s['closest_distance'].mean():12.3f}{s['through_ped'].mean():9.3f}"
+              f"{s['goal_error'].mean():16.3f}")
+    both = recipe["per_scene"]["CNP, start+goal obs., MSE"]["closest_distance"].mean()
+    thesis_recipe = recipe["per_scene"]["CNP, random 1-10 obs., NLL"]["closest_distance"].mean()
+    assert both > thesis_recipe + 0.1, (both, thesis_recipe)
+else:
+    print("the recipe study runs in the quick and full profiles")
+
+# %% [markdown]
+# Either change alone helps little; together they close the gap: the CNP conditioned in
+# training exactly as it is when it plans, and trained on its mean, keeps as much distance as
+# the Adam-trained FFNN (in our quick and full runs, about 0.75 against 0.73 m, from about 0.53
+# m with the thesis' recipe). So the reversal of Figure 3.9 comes from how the thesis trains its
+# CNP for this use, not from the CNP's architecture: with random observations the model learns
+# to read the bend from the points it is shown, and with the NLL it may widen its spread where
+# it cannot, and at planning time it is shown neither. The CNP then is, in effect, the FFNN; its
+# one extra ability, picking a side from one more observation (check 1), remains.
+
+# %% [markdown]
 # ## Checks on the effect
 
 # %%

@@ -224,3 +224,21 @@ def test_trained_global_planner_is_cached():
     assert p.kind == "cnp" and p.n_steps == gc.N_STEPS
     f = gc.trained_global_planner("ffnn", "smoke", seed=0)
     assert f.kind == "ffnn" and f.name == "FFNN"
+
+
+def test_cnp_variant_trains_deterministically_and_checks_its_input():
+    demos = gc.global_training_set(20)
+    runs = [gc.train_cnp_variant(demos, endpoints=e, mse=m, n_iters=20, seed=3)
+            for e, m in ((True, True), (True, True), (False, False))]
+    for pa, pb in zip(runs[0].parameters(), runs[1].parameters(), strict=True):
+        assert torch.equal(pa, pb)
+    # a different recipe gives different weights from the same start
+    assert not all(torch.equal(pa, pb) for pa, pb in zip(runs[0].parameters(),
+                                                         runs[2].parameters(), strict=True))
+    start, goal, peds = _task()
+    plan = gc.GlobalPlanner(runs[0], "cnp").plan(start, goal, peds)
+    assert plan.mean.shape == (gc.N_STEPS, 2) and np.all(np.isfinite(plan.mean))
+    with pytest.raises(TypeError, match="demos"):
+        gc.train_cnp_variant(np.zeros((3, 10, 2)), endpoints=True, mse=True, n_iters=5)
+    with pytest.raises(ValueError, match="n_iters"):
+        gc.train_cnp_variant(demos, endpoints=True, mse=True, n_iters=0)

@@ -77,6 +77,7 @@ __all__ = [
     "GlobalPlanner",
     "demonstrator_plans",
     "figure_3_9",
+    "train_cnp_variant",
     "global_training_set",
     "plan_distance_series",
     "score_plans",
@@ -169,6 +170,64 @@ def train_cnp(demos: Demonstrations, *, n_iters: int, seed: int = 0, lr: float =
                  latent_dim=CNP_LATENT, decoder_widths=CNP_QUERY)
     fit(model, demos, n_iters=n_iters, batch_size=batch_size, n_max=n_max, m_max=n_max, lr=lr,
         seed=seed, lr_schedule=cosine_schedule() if cosine else None, progress=progress)
+    return model.eval()
+
+
+def train_cnp_variant(demos: Demonstrations, *, endpoints: bool, mse: bool, n_iters: int,
+                      seed: int = 0, batch_size: int = 32, n_max: int = CNP_N_MAX,
+                      m: int = CNP_N_MAX) -> CNMP:
+    """The global CNP trained with two changes to its recipe, for the study of notebook 3b.
+
+    ``endpoints``: condition every training sample on exactly the start (t = 0) and the goal
+    (t = 1) observations, as at planning time, instead of 1 to ``n_max`` random points of the
+    demonstrated path (which tell the model how the path bends).  ``mse``: train the mean with
+    the squared error, as the FFNN, instead of the Gaussian NLL of Eq. 3.1 (which can explain
+    a hard stretch of a path by a larger spread instead of a better mean).  Same network,
+    Adam 1e-3 with the cosine decay of :func:`train_cnp`, ``m`` targets per sample, seeded.
+    """
+    from lfdbook.cnp import Batch
+
+    if not isinstance(demos, Demonstrations) or demos.context is None:
+        raise TypeError("demos must be a Demonstrations with a context (global_training_set)")
+    n_iters = check_positive_int("n_iters", n_iters)
+    seed_everything(check_seed(seed))
+    model = CNMP(d_y=2, d_gamma=demos.d_gamma, encoder_widths=CNP_ENCODER,
+                 latent_dim=CNP_LATENT, decoder_widths=CNP_QUERY)
+    opt = torch.optim.Adam(model.parameters(), lr=1e-3)
+    y = torch.tensor(demos.Y, dtype=torch.float32)
+    t = torch.tensor(demos.t, dtype=torch.float32)
+    ctx = torch.tensor(demos.context, dtype=torch.float32)
+    gen = torch.Generator().manual_seed(seed)
+    n_demos, n_steps = y.shape[:2]
+    for i in range(n_iters):
+        for group in opt.param_groups:  # cosine decay to 5 %, as cosine_schedule
+            group["lr"] = 1e-3 * (0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * i / n_iters)))
+        traj = torch.randint(n_demos, (batch_size,), generator=gen)
+        if endpoints:
+            obs = torch.tensor([0, n_steps - 1]).expand(batch_size, 2)
+            qry = torch.randint(1, n_steps - 1, (batch_size, m), generator=gen)
+            mask = torch.ones(batch_size, 2, dtype=torch.bool)
+        else:
+            perm = torch.rand(batch_size, n_steps, generator=gen).argsort(dim=1)
+            obs, qry = perm[:, :n_max], perm[:, n_max:n_max + m]
+            n = torch.randint(1, n_max + 1, (batch_size,), generator=gen)
+            mask = torch.arange(n_max) < n[:, None]
+        rows = traj[:, None]
+        g = ctx[traj][:, None]
+        b = Batch(obs_t=t[obs].unsqueeze(-1), obs_y=y[rows, obs], obs_mask=mask,
+                  query_t=t[qry].unsqueeze(-1), query_y=y[rows, qry],
+                  query_mask=torch.ones(batch_size, m, dtype=torch.bool),
+                  obs_gamma=g.expand(-1, obs.shape[1], -1), query_gamma=g.expand(-1, m, -1),
+                  traj=traj)
+        if mse:
+            mean, _ = model(b.obs_t, b.obs_y, b.obs_mask, b.query_t, b.obs_gamma, b.query_gamma)
+            loss = (mean - b.query_y).square().mean()
+        else:
+            loss = model.loss(b)
+            loss = loss[0] if isinstance(loss, tuple) else loss
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
     return model.eval()
 
 
