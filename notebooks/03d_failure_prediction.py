@@ -46,7 +46,7 @@ from matplotlib.collections import LineCollection
 import lfdbook
 from lfdbook.nav import failure as fl
 from lfdbook.nav import plots
-from lfdbook.nav.local_controller import trained_local_controller
+from lfdbook.nav.local_controller import default_n_demos, trained_local_controller
 from lfdbook.nav.metrics import THESIS_ZONES
 from lfdbook.nav.scenarios import book_suite
 from lfdbook.nav.sfm import SFMController
@@ -61,7 +61,7 @@ n_heldout_demos = by_profile(PROFILE, smoke=30, quick=300, full=300)
 n_ood = by_profile(PROFILE, smoke=1000, quick=5000, full=5000)
 n_clutter = by_profile(PROFILE, smoke=10, quick=50, full=50)
 grid_n = by_profile(PROFILE, smoke=41, quick=121, full=121)
-print(f"profile {PROFILE}: detector seeds {seeds}, {fl.DEMOS_BY_PROFILE[PROFILE]} training "
+print(f"profile {PROFILE}: detector seeds {seeds}, {default_n_demos('sim', PROFILE)} training "
       f"demonstrations, RND {fl.train_settings('rnd', PROFILE)['n_iters']} and GAN "
       f"{fl.train_settings('gan', PROFILE)['n_iters']} iterations")
 

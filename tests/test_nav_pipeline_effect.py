@@ -20,7 +20,6 @@ import pytest
 from lfdbook.nav import failure, scenarios
 from lfdbook.nav import local_controller as lc
 from lfdbook.nav import pipeline_experiments as px
-from lfdbook.nav.demonstrations import local_dataset
 from lfdbook.nav.learning import sfm_demonstrations
 from lfdbook.nav.pipeline import NavigationPipeline
 from lfdbook.nav.sfm import SFMController
@@ -37,8 +36,7 @@ def figure_3_15_reduced():
     eps = sfm_demonstrations(300, seed=0, cache_dir=None)
     model = lc.train_local_cnp(lc.rows_of(eps, skip_start=lc.SIM_STARTUP_S),
                                lc.LocalRecipe(n_iters=1500), seed=0)
-    rows = local_dataset(eps, k_peds=1, include_ped_velocity=False,
-                         sensor_range=failure.SENSOR_RANGE).X
+    rows = lc.rows_of(eps).X  # whole runs, as the book's detectors
     rnd = failure.trained_detector("rnd", "quick", rows=rows, cache_dir=None, progress=False)
 
     def variant(monitor_only):

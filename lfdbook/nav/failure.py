@@ -80,6 +80,13 @@ import torch.nn.functional as F
 from torch import nn
 
 from lfdbook._validation import check_positive_float, check_positive_int, numeric_array
+from lfdbook.nav.local_controller import (
+    D_X,
+    SENSOR_RANGE,  # re-exported: the detectors watch the local controller's rows
+    default_n_demos,
+    input_row,
+    rows_of,
+)
 from lfdbook.nav.metrics import DEFAULT_PED_RADIUS, DEFAULT_ROBOT_RADIUS, THESIS_ZONES
 from lfdbook.profiles import by_profile, get_profile
 from lfdbook.seeding import check_seed
@@ -87,7 +94,6 @@ from lfdbook.seeding import check_seed
 __all__ = [
     "COLLISION_DISTANCE",
     "DEFAULT_FALSE_ALARM",
-    "DEMOS_BY_PROFILE",
     "KINDS",
     "ROW_FIELDS",
     "SENSOR_RANGE",
@@ -113,9 +119,9 @@ __all__ = [
     "trained_detector",
 ]
 
-#: The local controller's input row (``local_dataset(..., k_peds=1, include_ped_velocity=False)``).
+#: The local controller's input row (:func:`lfdbook.nav.local_controller.input_row`).
 ROW_FIELDS: tuple[str, ...] = ("goal_dx", "goal_dy", "ped_dx", "ped_dy", "ped_mask")
-ROW_SIZE = len(ROW_FIELDS)
+ROW_SIZE = D_X
 #: The two detectors of thesis Section 3.2.3.
 KINDS: tuple[str, ...] = ("rnd", "gan")
 #: Input representations (see the module docstring).
@@ -124,12 +130,6 @@ INPUTS: tuple[str, ...] = ("raw", "polar")
 DEFAULT_FALSE_ALARM = 0.01
 #: Centre distance at which robot and pedestrian touch (the world's default radii) [m].
 COLLISION_DISTANCE = DEFAULT_ROBOT_RADIUS + DEFAULT_PED_RADIUS
-#: Simulated demonstrations (stream 0) the default detectors train on, per profile: those of the
-#: local controller (``lfdbook.nav.local_controller.default_n_demos("sim", profile)``).
-DEMOS_BY_PROFILE = {"smoke": 40, "quick": 1500, "full": 1500}
-#: Pedestrians beyond this [m] leave the slot empty (mask 0); equals the local controller's
-#: ``SENSOR_RANGE`` (its rows are the ones the detectors watch).
-SENSOR_RANGE = 4.0
 _FORMAT = "lfdbook.failure/1"
 _LOG_EPS = 1e-3  # floor of r in log r [m]
 
@@ -188,10 +188,7 @@ def row_from_observation(obs, sensor_range: float = SENSOR_RANGE) -> np.ndarray:
     if obs.ndim != 1 or obs.shape[0] < 13 or (obs.shape[0] - 8) % 5:
         raise ValueError(f"obs must be a world observation of length 8 + 5 K, got shape "
                          f"{obs.shape}")
-    row = np.array([obs[6], obs[7], obs[8], obs[9], obs[12]])
-    if row[4] and math.hypot(row[2], row[3]) > sensor_range:
-        row[2:] = 0.0
-    return row
+    return input_row(obs, num_peds_observed=(obs.shape[0] - 8) // 5, sensor_range=sensor_range)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -641,20 +638,19 @@ def train_settings(kind: str, profile: str) -> dict:
 
 
 def _local_rows(n_demos: int, seed: int) -> np.ndarray:
-    from lfdbook.nav.demonstrations import local_dataset
     from lfdbook.nav.learning import sfm_demonstrations
 
-    return local_dataset(sfm_demonstrations(n_demos, seed=seed), k_peds=1,
-                         include_ped_velocity=False, sensor_range=SENSOR_RANGE).X
+    return rows_of(sfm_demonstrations(n_demos, seed=seed)).X
 
 
 def default_training_rows(profile: str) -> np.ndarray:
-    """The simulated local-controller rows: ``DEMOS_BY_PROFILE[profile]`` demos of stream 0.
+    """The simulated local-controller rows of stream 0, whole runs.
 
-    ``local_dataset(..., k_peds=1, include_ped_velocity=False, sensor_range=SENSOR_RANGE).X``,
-    the rows of ``lfdbook.nav.local_controller.local_training_set("sim", profile)``.
+    ``lfdbook.nav.local_controller.rows_of`` of the local controller's demonstrations
+    (``default_n_demos("sim", profile)``), keeping the first seconds of each run that
+    ``local_training_set`` leaves out: the detectors also see the start from rest.
     """
-    return _local_rows(DEMOS_BY_PROFILE[get_profile(profile).name], 0)
+    return _local_rows(default_n_demos("sim", get_profile(profile).name), 0)
 
 
 def trained_detector(kind: str, profile: str, seed: int = 0, rows=None, *,
@@ -669,7 +665,7 @@ def trained_detector(kind: str, profile: str, seed: int = 0, rows=None, *,
         ``"rnd"`` or ``"gan"``.
     profile
         ``"smoke" | "quick" | "full"``: training length (:func:`train_settings`) and, when
-        ``rows`` is None, how many demonstrations (:data:`DEMOS_BY_PROFILE`).
+        ``rows`` is None, how many demonstrations (``default_n_demos("sim", profile)``).
     seed
         Seeds the networks and the training batches.
     rows

@@ -345,6 +345,25 @@ def train_local_cnp(rows: LocalDataset, recipe: LocalRecipe, seed: int = 0):
 # the controller
 # ---------------------------------------------------------------------------------------------
 
+def input_row(obs, goal=None, *, num_peds_observed: int = DEFAULT_NUM_PEDS_OBSERVED,
+              sensor_range: float = SENSOR_RANGE) -> np.ndarray:
+    """The input row (5,) of one world observation: the rows of :func:`local_training_set`.
+
+    ``[goal_rel (2), nearest pedestrian dx, dy, mask]``
+    (:func:`~lfdbook.nav.demonstrations.local_features_from_observation`) with ``goal`` (a via
+    point in world coordinates; None: the task's goal), the pedestrian slot zeroed with mask 0
+    when that pedestrian is beyond ``sensor_range`` [m].
+    """
+    obs = np.asarray(obs)
+    if obs.ndim != 1:
+        raise ValueError(f"obs must be one observation (1-D), got shape {obs.shape}")
+    row = local_features_from_observation(obs, 1, num_peds_observed=num_peds_observed,
+                                          include_ped_velocity=False, goal=goal)
+    if row[4] and math.hypot(row[2], row[3]) > sensor_range:
+        row[2:] = 0.0
+    return row
+
+
 class LocalCNPController:
     """The Data-Driven Local Controller (thesis Sections 3.2.2.2 and 3.3.2) for :func:`rollout`.
 
@@ -448,14 +467,8 @@ class LocalCNPController:
         with mask 0 when that pedestrian is beyond ``sensor_range``: the rows of
         :func:`local_training_set`.
         """
-        obs = np.asarray(obs)
-        if obs.ndim != 1:
-            raise ValueError(f"obs must be one observation (1-D), got shape {obs.shape}")
-        row = local_features_from_observation(obs, 1, num_peds_observed=self.num_peds_observed,
-                                              include_ped_velocity=False, goal=self._goal)
-        if row[4] and math.hypot(row[2], row[3]) > self.sensor_range:
-            row[2:] = 0.0
-        return row
+        return input_row(obs, self._goal, num_peds_observed=self.num_peds_observed,
+                         sensor_range=self.sensor_range)
 
     def velocity(self, row) -> np.ndarray:
         """The CNP's mean velocity (2,) [m/s] for an input row (5,): one batch-1 query."""
