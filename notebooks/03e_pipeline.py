@@ -166,13 +166,13 @@ view3d.episode_scene(episode, title="the whole pipeline among walking people")
 # zones (the thesis' radii, Figure 3.8) and the time spent inside them.
 
 # %%
-fig313 = {}
-for s in seeds:
-    fig313[s] = px.figure_3_13(make_pipeline(s), lambda env: AStarElasticBands(env), crowd)
-pipe_rows = [r for s in seeds for r in fig313[s]["rows"]["pipeline"]]
-astar_rows = fig313[seeds[0]]["rows"]["A*+EB"]  # deterministic: the same for every seed
-# the same 50 tasks for both: pair them (each task's pipeline value averaged over the seeds)
-paired313 = px.paired_by_task([fig313[s]["rows"]["pipeline"] for s in seeds], astar_rows)
+# A* + EB is deterministic and runs once; the same tasks for both, so the tests pair them
+# (each task's pipeline value averaged over the seeds)
+fig313 = px.figure_3_13([make_pipeline(s) for s in seeds], lambda env: AStarElasticBands(env),
+                        crowd)
+pipe_rows = [r for rows in fig313["rows"]["pipeline"] for r in rows]
+astar_rows = fig313["rows"]["A*+EB"]
+paired313 = fig313["paired"]
 labels = {"closest_distance": "closest distance [m]", "izic": "intimate entries",
           "pzic": "personal entries", "intimate_duration": "time in intimate zone [s]",
           "personal_duration": "time in personal zone [s]"}
@@ -183,7 +183,7 @@ for key, name in labels.items():
           f"{paired313[key]['t_pvalue']:12.2g}{paired313[key]['wilcoxon_pvalue']:12.2g}")
 # the thesis' unpaired tests, on one seed's runs: Welch's t-test and the z-test on "at least
 # one entry into the zone"
-tests313 = px.compare_methods(fig313[seeds[0]]["rows"]["pipeline"], astar_rows)
+tests313 = fig313["tests"]
 for key in ("izic", "pzic"):
     z = tests313["z"][key]
     print(f"seed {seeds[0]}, tasks with an entry into the "

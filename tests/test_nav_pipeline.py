@@ -288,3 +288,23 @@ def test_local_speed_cap_is_respected():
     pipe = NavigationPipeline(StraightPlanner(), Fast())
     obs, info = env.reset(options={"scenario": corridor()})
     assert np.hypot(*pipe(obs, info)) == pytest.approx(0.3)
+
+
+def test_figure_3_13_runs_the_baseline_once_and_pairs_the_tasks():
+    calls = []
+
+    class StraightController:
+        def __call__(self, obs, info):
+            v = info["goal"] - info["robot_pos"]
+            return 0.8 * v / max(np.hypot(*v), 1e-9)
+
+    def make(env):
+        return NavigationPipeline(StraightPlanner(), GoStraight())
+
+    suite = [corridor([[1.5, 0.0]]), corridor([[-1.0, 1.0]])]
+    fig = px.figure_3_13([make, make], lambda env: (calls.append(1), StraightController())[1],
+                         suite, env_kwargs={"max_steps": 150})
+    assert len(calls) == 2  # one baseline run per task, not per seed
+    assert len(fig["rows"]["pipeline"]) == 2 and fig["paired"]["closest_distance"]["n"] == 2
+    with pytest.raises(TypeError, match="sequence"):
+        px.figure_3_13(make, make, suite)

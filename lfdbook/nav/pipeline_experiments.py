@@ -150,17 +150,22 @@ def paired_by_task(rows_by_seed: Sequence[Sequence[Mapping]], baseline: Sequence
     return out
 
 
-def figure_3_13(make_pipeline: Callable, make_baseline: Callable, suite: Sequence, *,
-                env_kwargs: Mapping | None = None) -> dict:
+def figure_3_13(make_pipelines: Sequence[Callable], make_baseline: Callable, suite: Sequence,
+                *, env_kwargs: Mapping | None = None) -> dict:
     """The complete system against A* + Elastic Bands on the same tasks (thesis Fig. 3.13).
 
-    Returns ``{"rows": {"pipeline": [...], "A*+EB": [...]}, "summary": {...},
-    "tests": compare_methods(pipeline, baseline)}``.
+    ``make_pipelines``: one pipeline factory per training seed; the baseline is deterministic
+    and runs once.  Returns ``{"rows": {"pipeline": [rows of seed 0, rows of seed 1, ...],
+    "A*+EB": rows}, "paired": paired_by_task(...), "tests": compare_methods(first seed,
+    baseline)}`` (the thesis' unpaired tests, on the first seed's runs).
     """
-    rows = {"pipeline": run_suite(make_pipeline, suite, env_kwargs=env_kwargs),
-            "A*+EB": run_suite(make_baseline, suite, env_kwargs=env_kwargs)}
-    return {"rows": rows, "summary": {k: summarise(v) for k, v in rows.items()},
-            "tests": compare_methods(rows["pipeline"], rows["A*+EB"])}
+    if callable(make_pipelines) or not make_pipelines:
+        raise TypeError("make_pipelines must be a non-empty sequence of factories (one per seed)")
+    per_seed = [run_suite(make, suite, env_kwargs=env_kwargs) for make in make_pipelines]
+    baseline = run_suite(make_baseline, suite, env_kwargs=env_kwargs)
+    return {"rows": {"pipeline": per_seed, "A*+EB": baseline},
+            "paired": paired_by_task(per_seed, baseline),
+            "tests": compare_methods(per_seed[0], baseline)}
 
 
 def figure_3_15(make_by_variant: Mapping[str, Callable], suite: Sequence, *,
