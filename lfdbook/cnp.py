@@ -131,6 +131,11 @@ def make_phase(config: dict | None) -> nn.Module:
 
         return PositionalEncoding(dim=config["dim"], scale=config["scale"],
                                   base=config.get("base", 10000.0))
+    if config.get("kind") == "linear+positional":
+        from lfdbook.pemp import LinearAndPositional
+
+        return LinearAndPositional(dim=config["dim"], scale=config["scale"],
+                                   base=config.get("base", 10000.0))
     raise ValueError(f"unknown phase config {config!r}")
 
 

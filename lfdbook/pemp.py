@@ -51,6 +51,29 @@ class PositionalEncoding(nn.Module):
         return {"kind": "positional", "dim": self.dim, "scale": self.scale, "base": self.base}
 
 
+class LinearAndPositional(nn.Module):
+    """Both phases side by side: ``[t, PE(t)]`` (``1 + dim`` features).
+
+    The thesis (Section 6.3) suggests giving the network the linear and the angular phase
+    together so that it can use the linear one for the non-periodic dimensions of a skill and
+    the encoding for the rhythmic ones. Arguments as :class:`PositionalEncoding`.
+    """
+
+    def __init__(self, dim: int = 27, scale: float = 0.2 * 1199, base: float = 10000.0):
+        super().__init__()
+        self.encoding = PositionalEncoding(dim, scale, base)
+
+    @property
+    def out_dim(self) -> int:
+        return 1 + self.encoding.dim
+
+    def forward(self, t: torch.Tensor) -> torch.Tensor:
+        return torch.cat([t, self.encoding(t)], dim=-1)
+
+    def config(self) -> dict:
+        return {**self.encoding.config(), "kind": "linear+positional"}
+
+
 def step_index_scale(n_steps: int, freq_scale: float = 0.2) -> float:
     """The ``scale`` that reproduces the author's encoding of step indices ``0 .. n_steps-1``."""
     return check_positive_float("freq_scale", freq_scale) * (

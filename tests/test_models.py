@@ -268,3 +268,26 @@ def test_no_phase_model_ignores_times_and_round_trips(tmp_path):
     np.testing.assert_array_equal(a.mean, c.mean)
     with pytest.raises(ValueError, match="d_gamma"):
         CNMP(d_y=2, d_gamma=0, phase=NoPhase())
+
+
+def test_linear_and_positional_phase_and_pe_cnep_round_trip(tmp_path):
+    """The Section 6.3 phase [t, PE(t)] inside a CNEP (PE-CNEP) survives a checkpoint."""
+    from lfdbook.pemp import LinearAndPositional
+    from lfdbook.training import load_model, save_checkpoint
+
+    both = LinearAndPositional(dim=6, scale=50.0)
+    t = torch.tensor([[0.0], [0.3], [1.0]])
+    feats = both(t)
+    assert both.out_dim == 7 and feats.shape == (3, 7)
+    torch.testing.assert_close(feats[:, :1], t)
+    torch.testing.assert_close(feats[:, 1:], PositionalEncoding(dim=6, scale=50.0)(t))
+    torch.manual_seed(0)
+    model = CNEP(d_y=2, n_experts=3, encoder_widths=(16,), latent_dim=16,
+                 decoder_widths=(16,), phase=LinearAndPositional(dim=6, scale=50.0))
+    assert model.encoder[0].in_features == 7 + 2
+    obs_t, obs_y, q = np.array([0.2]), np.array([[0.1, -0.3]]), np.linspace(0, 1, 5)
+    before = model.predict(obs_t, obs_y, q)
+    loaded = load_model(save_checkpoint(tmp_path / "pecnep", model))
+    assert loaded.phase.config() == {"kind": "linear+positional", "dim": 6, "scale": 50.0,
+                                     "base": 10000.0}
+    np.testing.assert_array_equal(loaded.predict(obs_t, obs_y, q).mean, before.mean)
