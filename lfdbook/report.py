@@ -19,6 +19,29 @@ CLAIM_HOLDS = "claim holds"
 CLAIM_FAILS = "claim not reproduced"
 
 
+# Chapter 6 studies (no thesis target): experiment -> (title, notebook, the question asked).
+BEYOND = {
+    "beyond_pe_cnep": (
+        "PE-CNEP: several modes of a periodic skill", "06a_pe_cnep",
+        "Does a CNEP with the positional-encoding phase (or the linear and angular phase "
+        "together, thesis Section 6.3) model periodic skills with several modes better than "
+        "CNMP, PEMP and a linear-phase CNEP?"),
+    "beyond_global_cnep": (
+        "CNEP as the global navigation planner", "06b_global_cnep",
+        "Does a global CNEP avoid the averaged, through-the-pedestrian plans of the global "
+        "CNP when demonstrations pass on either side (thesis Sections 4.5 and 6.2)?"),
+    "beyond_local_velocity": (
+        "A local controller that sees pedestrian velocities", "06c_local_velocity",
+        "Does adding the relative velocity of the nearest pedestrian to the local CNP's task "
+        "parameters (the limitation of thesis Section 3.4) make it safer around moving "
+        "people?"),
+    "beyond_expert_count": (
+        "How many experts?", "06d_expert_count",
+        "Can the number of experts be read from the gate of a CNEP with too many experts, "
+        "and pruned to the number of modes without losing accuracy (thesis Section 4.5)?"),
+}
+
+
 @dataclass(frozen=True)
 class ReportRow:
     target: Target
@@ -133,7 +156,32 @@ def render_markdown(results: dict[str, ExperimentResult], targets=TARGETS) -> st
                 lines += [f"| {r.method} | {r.dataset} | `{r.metric}` | "
                           f"{_fmt(r.mean, r.std)} (n={r.n}) |" for r in others]
                 lines.append("")
-    extra = sorted(set(results) - {t.experiment for t in targets})
+    beyond = [name for name in BEYOND if name in results]
+    if beyond:
+        lines += [
+            "## Beyond the thesis (Chapter 6)", "",
+            "Studies of the directions the thesis leaves open. The thesis has no numbers for",
+            "them: each compares our extension with the thesis' own model on one protocol, and",
+            "the notebook named below states whether the idea helped. A row `helped` is 1 when",
+            "the study's main significance test favours the extension at p < 0.05.", "",
+        ]
+        for name in beyond:
+            res, (title, notebook, question) = results[name], BEYOND[name]
+            helped = next((r for r in res.rows if r.metric == "helped"), None)
+            verdict = ("" if helped is None else
+                       " Verdict: **helped**." if helped.mean >= 0.5 else
+                       " Verdict: **did not help**.")
+            lines += [
+                f"### {title} (`{name}`, notebook `{notebook}`)", "",
+                f"{question}{verdict}", "",
+                f"Profile `{res.profile}`, seeds {res.seeds}, wall time {res.wall_time_s:.0f} s, "
+                f"produced by `{res.command}` on {res.created}.", "",
+                "| method | dataset | metric | ours |", "|---|---|---|---|",
+            ]
+            lines += [f"| {r.method} | {r.dataset} | `{r.metric}` | {_fmt(r.mean, r.std)} "
+                      f"(n={r.n}) |" for r in res.rows if r.metric != "helped"]
+            lines.append("")
+    extra = sorted(set(results) - {t.experiment for t in targets} - set(BEYOND))
     if extra:
         lines += ["## Further results (no thesis target)", ""]
         for name in extra:
