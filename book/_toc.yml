@@ -37,6 +37,14 @@ parts:
           - file: executed/05a_pemp_from_scratch
           - file: executed/05b_adroit_hammer
           - file: executed/05c_ur10_bottle
+  - caption: Beyond the thesis
+    chapters:
+      - file: chapters/06_beyond
+        sections:
+          - file: executed/06a_pe_cnep
+          - file: executed/06b_global_cnep
+          - file: executed/06c_local_velocity
+          - file: executed/06d_expert_count
   - caption: Results
     chapters:
       - file: report

@@ -162,20 +162,20 @@ def render_markdown(results: dict[str, ExperimentResult], targets=TARGETS) -> st
             "## Beyond the thesis (Chapter 6)", "",
             "Studies of the directions the thesis leaves open. The thesis has no numbers for",
             "them: each compares our extension with the thesis' own model on one protocol, and",
-            "the notebook named below states whether the idea helped. A row `helped` is 1 when",
-            "the study's main significance test favours the extension at p < 0.05.", "",
+            "the notebook named below states whether the idea helped. A row `helped` of a method",
+            "is 1 when the study's main significance test favours it at p < 0.05.", "",
         ]
         for name in beyond:
             res, (title, notebook, question) = results[name], BEYOND[name]
-            helped = next((r for r in res.rows if r.metric == "helped"), None)
-            verdict = ("" if helped is None else
-                       " Verdict: **helped**." if helped.mean >= 0.5 else
-                       " Verdict: **did not help**.")
+            verdicts = [f"{r.method} **{'helped' if r.mean >= 0.5 else 'did not help'}**"
+                        for r in res.rows if r.metric == "helped"]
+            verdict = f" Verdict: {'; '.join(verdicts)}." if verdicts else ""
             lines += [
                 f"### {title} (`{name}`, notebook `{notebook}`)", "",
                 f"{question}{verdict}", "",
-                f"Profile `{res.profile}`, seeds {res.seeds}, wall time {res.wall_time_s:.0f} s, "
-                f"produced by `{res.command}` on {res.created}.", "",
+                f"Profile `{res.profile}`, seeds {res.seeds}, wall time {res.wall_time_s:.0f} s "
+                f"(trainings loaded from the cache are not counted), produced by "
+                f"`{res.command}` on {res.created}.", "",
                 "| method | dataset | metric | ours |", "|---|---|---|---|",
             ]
             lines += [f"| {r.method} | {r.dataset} | `{r.metric}` | {_fmt(r.mean, r.std)} "

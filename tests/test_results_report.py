@@ -138,14 +138,14 @@ def test_a_row_over_seeds_has_their_mean_sample_std_and_count():
 def test_beyond_studies_get_their_own_section_with_the_verdict_from_their_rows():
     def study(name, helped):
         rows = [ResultRow("PE-CNEP", "periodic_bimodal", "heldout_mse", 0.01, 0.002, 3),
-                ResultRow("verdict", "periodic_bimodal", "helped", float(helped), 0.0, 1)]
+                ResultRow("PE-CNEP", "periodic_bimodal", "helped", float(helped), 0.0, 1)]
         return ExperimentResult(name, "full", [0, 1, 2], rows, 5.0, "make reproduce")
 
     page = report.render_markdown({"beyond_pe_cnep": study("beyond_pe_cnep", True),
                                    "beyond_expert_count": study("beyond_expert_count", False)})
     beyond = page.split("## Beyond the thesis")[1]
     pe = beyond.split("### PE-CNEP")[1].split("###")[0]
-    assert "Verdict: **helped**." in pe and "`heldout_mse` | 0.01 ± 0.002 (n=3)" in pe
+    assert "Verdict: PE-CNEP **helped**." in pe and "`heldout_mse` | 0.01 ± 0.002 (n=3)" in pe
     assert "`helped`" not in pe  # the verdict row is read, not listed
-    assert "Verdict: **did not help**." in beyond.split("### How many experts?")[1]
+    assert "Verdict: PE-CNEP **did not help**." in beyond.split("### How many experts?")[1]
     assert "Further results (no thesis target)" not in page
