@@ -32,9 +32,9 @@ BEYOND = {
         "CNP when demonstrations pass on either side (thesis Sections 4.5 and 6.2)?"),
     "beyond_local_velocity": (
         "A local controller that sees pedestrian velocities", "06c_local_velocity",
-        "Does adding the relative velocity of the nearest pedestrian to the local CNP's task "
-        "parameters (the limitation of thesis Section 3.4) make it safer around moving "
-        "people?"),
+        "Does adding the velocity of the nearest pedestrian (relative to the robot's, or the "
+        "pedestrian's own) to the local CNP's task parameters (the limitation of thesis "
+        "Section 3.4) make it safer around moving people?"),
     "beyond_expert_count": (
         "How many experts?", "06d_expert_count",
         "Can the number of experts be read from the gate of a CNEP with too many experts, "
