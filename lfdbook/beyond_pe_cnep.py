@@ -131,6 +131,9 @@ def mode_curves(t, cycles, amplitude, drift_end, mode: int) -> np.ndarray:
     t = np.asarray(t, float)
     cycles, amplitude, drift_end = (np.atleast_1d(np.asarray(a, float))
                                     for a in (cycles, amplitude, drift_end))
+    if not len(cycles) == len(amplitude) == len(drift_end):
+        raise ValueError(f"cycles, amplitude and drift_end must have one value per curve, got "
+                         f"lengths {len(cycles)}, {len(amplitude)}, {len(drift_end)}")
     y0 = amplitude[:, None] * mode_waveform(mode, cycles[:, None] * t[None, :])
     y1 = drift_end[:, None] * smooth_step(t)[None, :]
     return np.stack([y0, y1], axis=-1)
@@ -533,6 +536,9 @@ def predict_tests(model, data: PeriodicModes, tests: ConditioningTests) -> dict:
     for a CNEP, ``gate`` ``(n, n_reps, K)``, ``expert`` ``(n, n_reps)`` and every expert's
     mean, ``experts`` ``(n, n_reps, K, n_steps, d_y)``.
     """
+    if not isinstance(tests, ConditioningTests):
+        raise TypeError(f"tests must be ConditioningTests (conditioning_tests), got "
+                        f"{type(tests).__name__}")
     demos = data.demos
     n, r, k = tests.obs.shape
     if n != len(data):
@@ -599,7 +605,11 @@ def evaluate(model, data: PeriodicModes, tests: ConditioningTests, *,
         out["mode_gate"] = np.stack([pred["gate"][labels == m].mean(axis=(0, 1))
                                      for m in range(N_MODES)])
         if expert_map is not None:
-            chosen = np.asarray(expert_map)[pred["expert"]]
+            expert_map = np.asarray(expert_map)
+            if expert_map.shape != (k,) or not np.issubdtype(expert_map.dtype, np.integer):
+                raise ValueError(f"expert_map must hold one integer mode per expert, shape "
+                                 f"({k},), got {expert_map.dtype} {expert_map.shape}")
+            chosen = expert_map[pred["expert"]]
             out["gate_accuracy"] = mode_accuracy(chosen, np.broadcast_to(labels[:, None],
                                                                          chosen.shape))
     return out

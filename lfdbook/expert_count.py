@@ -39,6 +39,7 @@ Experiments (:func:`train_cnep`, :func:`score`, :func:`run_trainings`)
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import numbers
@@ -126,6 +127,8 @@ def pair_tests(demos: Demonstrations, mode_means, n_tests: int, *,
     if not isinstance(demos, Demonstrations) or demos.labels is None:
         raise TypeError("demos must be labelled lfdbook.demos.Demonstrations")
     n_tests = check_positive_int("n_tests", n_tests)
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
     means = np.asarray(mode_means, float)
     if len(means) == 1:
         return via_point_tests(demos, np.concatenate([means, means]), n_tests, rng=rng,
@@ -422,6 +425,8 @@ def keep_after_merge(keep, path, tol: float) -> list[int]:
     for k, rise in path:
         if rise > tol:
             break
+        if k not in keep:
+            raise ValueError(f"path removes expert {k}, which is not in keep {keep}")
         keep.remove(k)
     return keep
 
@@ -474,11 +479,47 @@ def check_spec(spec) -> dict:
     return out
 
 
+@functools.lru_cache(maxsize=1)
+def _data_fingerprints() -> dict[str, str]:
+    """A hash of every training set as generated (changes with the generator or its seed)."""
+    out = {}
+    for n in MODE_COUNTS:
+        demos = mode_dataset(n)()
+        digest = hashlib.sha1(np.ascontiguousarray(demos.Y, dtype=np.float64).tobytes())
+        digest.update(np.ascontiguousarray(demos.t, dtype=np.float64).tobytes())
+        out[str(n)] = digest.hexdigest()[:12]
+    return out
+
+
+FINETUNE_LR_FACTOR = 0.1
+FINETUNE_SEED_OFFSET = 1000
+
+
+def training_settings() -> dict:
+    """Everything besides a spec that decides the trained weights; part of every cache key.
+
+    The recipe and schedule, the network sizes and phase, the loss weights and the data
+    (family, validation fraction), so that changing any of them retrains instead of silently
+    loading an old checkpoint.
+    """
+    from lfdbook import cnep_experiments as cx
+
+    w = LossWeights()
+    return {"recipe": RECIPE, "schedule": "cosine(0.05)", "encoder": list(cx.ENCODER_WIDTHS),
+            "latent": cx.LATENT_DIM, "experts": list(cx.EXPERT_WIDTHS),
+            "phase": cx.phase_for(200).config(), "loss": [w.rec, w.batch, w.ind],
+            "val_fraction": VAL_FRACTION,
+            "data": _data_fingerprints(),
+            "finetune": {"lr_factor": FINETUNE_LR_FACTOR, "seed_offset": FINETUNE_SEED_OFFSET,
+                         "val_every": "n_iters // 4"}}
+
+
 def spec_key(spec: dict) -> str:
-    """A readable, stable file name for a spec's checkpoint."""
+    """A readable, stable file name for a spec's checkpoint (spec + :func:`training_settings`)."""
     spec = check_spec(spec)
-    digest = hashlib.sha1(json.dumps({"v": CACHE_VERSION, **spec}, sort_keys=True)
-                          .encode()).hexdigest()[:12]
+    digest = hashlib.sha1(json.dumps({"v": CACHE_VERSION, **spec,
+                                      "settings": training_settings()}, sort_keys=True,
+                                     default=str).encode()).hexdigest()[:12]
     ft = f"_pruned{len(spec['keep'])}_ft{spec['finetune_iters']}" if "keep" in spec else ""
     return (f"modes{spec['n_modes']}_K{spec['n_experts']}_b{spec['batch_scale']:g}_"
             f"s{spec['seed']}_{spec['n_iters']}{ft}_{digest}")
@@ -540,8 +581,8 @@ def finetune(model: CNEP, n_modes: int, n_iters: int, seed: int) -> CNEP:
     if n_iters == 0:
         return model.eval()
     train, val = mode_split(n_modes)
-    recipe = dict(RECIPE, lr=RECIPE["lr"] / 10)
-    fit(model, train, val, n_iters=n_iters, seed=seed + 1000, shared_times=True,
+    recipe = dict(RECIPE, lr=RECIPE["lr"] * FINETUNE_LR_FACTOR)
+    fit(model, train, val, n_iters=n_iters, seed=seed + FINETUNE_SEED_OFFSET, shared_times=True,
         progress=False, val_every=max(1, n_iters // 4), **recipe)
     return model.eval()
 

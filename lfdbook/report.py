@@ -29,7 +29,7 @@ BEYOND = {
     "beyond_global_cnep": (
         "CNEP as the global navigation planner", "06b_global_cnep",
         "Does a global CNEP avoid the averaged, through-the-pedestrian plans of the global "
-        "CNP when demonstrations pass on either side (thesis Sections 4.5 and 6.2)?"),
+        "CNP when demonstrations pass on either side (thesis Section 6.2)?"),
     "beyond_local_velocity": (
         "A local controller that sees pedestrian velocities", "06c_local_velocity",
         "Does adding the velocity of the nearest pedestrian (relative to the robot's, or the "

@@ -21,8 +21,8 @@
 #
 # * put PEMP's positional encoding *inside* CNEP, so that each expert gets the oscillators;
 # * feed the linear phase $t$ and the encoding $\mathrm{PE}(t)$ **together**, because in a real
-#   rhythmic skill only some degrees of freedom repeat, and let the network decide which phase
-#   to use for which dimension.
+#   rhythmic skill some joints oscillate while others move once, and the network can then
+#   pick, output by output, the time feature that suits it.
 #
 # The thesis reports no experiment for either, so there is no number to reproduce here: this
 # notebook is a small study of its own. It builds a data set that is rhythmic and multimodal
@@ -77,8 +77,8 @@ notebook_start = time.perf_counter()
 #
 # scaled by an amplitude $A \sim U(0.8, 1)$. The second dimension, $y_1$, does not repeat: it
 # moves smoothly ($3t^2 - 2t^3$) from 0 to an end value around $+0.8$, $-0.8$ or $0$ depending
-# on the mode ($\pm 0.3$ per demonstration). This is the situation Section 6.3 describes:
-# only a subset of the degrees of freedom is periodic. Every demonstration starts at $(0, 0)$,
+# on the mode ($\pm 0.3$ per demonstration). This is the case Section 6.3 has in mind:
+# one output repeats, the other does not. Every demonstration starts at $(0, 0)$,
 # so the start point says nothing about the mode. Noise $\sigma = 0.02$ on every value.
 #
 # A quarter of each mode is held out for every score below; of the rest, 15 % pick each
@@ -282,9 +282,9 @@ for p in ("random", "first_cycle"):
         print(f"check: {m} ({p}) commits to a mode (nearer one mode than their mean): "
               f"{near < blend}")
     pemp_acc = np.mean(seed_means("template_accuracy", "PEMP", p))
-    gate_acc = max(np.mean(seed_means("gate_accuracy", m, p)) for m in bp.EXPERT_METHODS)
-    print(f"check: PEMP's nearest mode curve is the true mode at least as often as the best "
-          f"gate's choice ({p}): {pemp_acc >= gate_acc} ({pemp_acc:.3f} vs {gate_acc:.3f})")
+    pe_acc = max(np.mean(seed_means("template_accuracy", m, p)) for m in bp.EXPERT_METHODS)
+    print(f"check: PEMP's prediction is nearest the true mode's curve at least as often as the "
+          f"best CNEP's ({p}): {pemp_acc >= pe_acc} ({pemp_acc:.3f} vs {pe_acc:.3f})")
 
 # %% [markdown]
 # The start-only protocol is the clean test of blending, but the rhythmic dimension cannot
@@ -372,8 +372,12 @@ plt.show()
 # %% [markdown]
 # ## Is the difference real?
 #
-# The main comparison, fixed before the `full` run: the better of the two PE-CNEPs
-# against the best of the other three models, on the random protocol. Each held-out
+# The main comparison: the better of the two PE-CNEPs against the best of the other three
+# models, on the random protocol, where "better" and "best" are chosen by the **validation**
+# error of the trainings (best validation MSE, averaged over the seeds), never by the held-out
+# scores that the test then compares. The CNEPs draw one set of context times per batch and
+# CNMP and PEMP one per sample (see the model cell), so the comparison is of the two models
+# each with its own sampler, not of the gate alone. Each held-out
 # trajectory gives one paired item (its MSE averaged over the seeds, for each of the two
 # models); the two-sided Wilcoxon signed-rank test asks whether one model is lower on the
 # same trajectories more often and by more than chance would give. The same test is then run
@@ -392,13 +396,21 @@ def seed_mean(method, protocol):
     return float(np.mean(seed_means("mse", method, protocol)))
 
 
+def validation_score(method):
+    """Best validation MSE of the method's trainings, averaged over the seeds."""
+    return float(np.mean([min(runs[(method, s)][1]["val_mse"]) for s in seeds]))
+
+
 pe_variants = ("PE-CNEP", "PE-CNEP-both")
-others = ("CNMP", "PEMP", "CNEP")
+best_pe = min(pe_variants, key=validation_score)
+best_other = min(("CNMP", "PEMP", "CNEP"), key=validation_score)
+print(f"chosen on validation: {best_pe} (validation MSE {validation_score(best_pe):.4f}) "
+      f"against {best_other} ({validation_score(best_other):.4f})")
+
+
 tests_done = {}
 compared = ("random", "first_cycle")
 for p in compared:
-    best_pe = min(pe_variants, key=lambda m: seed_mean(m, p))
-    best_other = min(others, key=lambda m: seed_mean(m, p))
     res = bp.paired_wilcoxon(trajectory_scores(best_pe, p), trajectory_scores(best_other, p))
     tests_done[p] = (best_pe, best_other, res)
     print(f"{p}: {best_pe} ({seed_mean(best_pe, p):.4f}) vs {best_other} "

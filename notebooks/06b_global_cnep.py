@@ -19,8 +19,8 @@
 # **mode averaging**: where demonstrations pass the same kind of scene on different sides, a
 # regression on the scene returns their average, which goes through the middle. Chapter 4's
 # answer to multimodal demonstrations is the CNEP, a CNP whose decoder is split into experts
-# chosen by a gate; Sections 4.5 and 6.2 name navigation as a place to use it, but the thesis
-# never tries it. This notebook does.
+# chosen by a gate; Section 6.2 notes that how well it models navigation is still open, and
+# the thesis never tries it. This notebook does.
 #
 # The SFM demonstrations of 03b are a weak test: the demonstrator's side is nearly a function of
 # the scene (it flips with the sign of the pedestrian's lateral offset), so there is little
@@ -29,7 +29,9 @@
 # by a coin flip, independent of the scene. Then
 #
 # 1. we train the global CNP (thesis Table B.2) and a global CNEP with two experts (and, in
-#    the full profile, four) on the same demonstrations, with the same recipe and budget;
+#    the full profile, four) on the same demonstrations and budget; since the CNEPs draw their
+#    observation times per batch and the CNP per sample, a control CNP that draws them per
+#    batch too ("CNP-shared") separates the sampler from the experts;
 # 2. we state what the CNEP's loss lets us expect *before* looking;
 # 3. we score both with the Figure 3.9 protocol on the same 1000 static scenes as 03b, and on
 #    held-out scenes of the bimodal distribution itself, with paired tests;
@@ -136,7 +138,7 @@ plt.show()
 # | encoder | 256-256-256, latent 256 | the same |
 # | decoder | one query network 256-256-256 | K = 2 experts of that shape, linear gate |
 # | loss | Gaussian NLL (Eq. 3.1) | Eq. 4.2 with the author's coefficients |
-# | training | `fit`, Adam 1e-3 with cosine decay, batch 32 | the same |
+# | training | `fit`, Adam 1e-3 with cosine decay, batch 32 | the same, times drawn per batch |
 # | planning | conditioned on start (t = 0) and goal (t = 1) | the same, winner-take-all |
 #
 # **The recipe** is the thesis': each sample is conditioned on 1 to 10 random points of its
@@ -154,7 +156,8 @@ plt.show()
 
 # %%
 t0 = time.perf_counter()
-planners = {m: [gcnep.trained_planner(m, PROFILE, s) for s in seeds] for m in ("CNP", "CNEP")}
+planners = {m: [gcnep.trained_planner(m, PROFILE, s) for s in seeds]
+            for m in ("CNP", "CNEP", "CNP-shared")}
 if k4_seeds:
     planners["CNEP-4"] = [gcnep.trained_planner("CNEP-4", PROFILE, s) for s in k4_seeds]
 endpoint_planners = {m: [gcnep.trained_planner(m, PROFILE, s, recipe="endpoints")
@@ -289,10 +292,16 @@ def pooled_test(results, key, a="CNEP", b="CNP"):
 
 
 static_tests = paired_rows(static)
-k4_tests = []
+print("the control: the CNP with the CNEP's sampler (times drawn per batch) against the CNP:")
+control_tests = paired_rows(static, a="CNP-shared")
+print("the CNEP against that control:")
+shared_tests = paired_rows(static, b="CNP-shared")
+k4_tests, k4_shared_tests = [], []
 if "CNEP-4" in static:
     print("the 4-expert CNEP against the CNP:")
     k4_tests = paired_rows(static, a="CNEP-4")
+    print("the 4-expert CNEP against the control CNP-shared:")
+    k4_shared_tests = paired_rows(static, a="CNEP-4", b="CNP-shared")
 pooled_static = {k: pooled_test(static, k) for k in ("closest_distance", "through_ped")}
 for k, (eff, p) in pooled_static.items():
     print(f"pooled over seeds, {k}: CNEP - CNP {eff:+.3f}, Wilcoxon p = {p:.1e}")
@@ -351,7 +360,8 @@ ax.hist(np.clip(demo_gap, -2, 2), bins=gap_bins, histtype="stepfilled", color="0
         density=True, label="demonstrations (training scenes)")
 for name in static:
     ax.hist(np.clip(static[name][0]["scores"]["gap"], -2, 2), bins=gap_bins, histtype="step",
-            lw=1.5, color={"CNP": "tab:red", "CNEP": "tab:blue", "CNEP-4": "tab:purple"}[name],
+            lw=1.5, color={"CNP": "tab:red", "CNEP": "tab:blue", "CNEP-4": "tab:purple",
+             "CNP-shared": "tab:brown"}[name],
             density=True, label=name)
 ax.axvspan(-gc.THROUGH_PED_DISTANCE, gc.THROUGH_PED_DISTANCE, color="k", alpha=0.08)
 ax.set_xlabel("lateral gap to the key pedestrian [m] (+: passes on its left)")
@@ -362,7 +372,8 @@ plt.show()
 
 # %%
 fig, axes = plt.subplots(2, 4, figsize=(15, 7.5))
-colours = {"CNP": "tab:red", "CNEP": "tab:blue", "CNEP-4": "tab:purple"}
+colours = {"CNP": "tab:red", "CNEP": "tab:blue", "CNEP-4": "tab:purple",
+             "CNP-shared": "tab:brown"}
 show = [i for i in range(len(suite)) if suite[i].num_peds <= 2][:8]
 for ax, i in zip(axes.ravel(), show, strict=False):
     sc = suite[i]
@@ -520,14 +531,16 @@ route_hint = gcnep.side_hint(heldout.scenes, route_side, modes=heldout.modes)
 def gate_routing(planner):
     """How purely the gate's choice follows the hinted side on the held-out scenes.
 
-    Each expert's share of the scenes times the share of its majority side, summed over the
-    experts, is 1/2 for a gate that ignores the side and 1 for one that routes by it; we print
-    twice that minus 1 (0: no routing, 1: perfect).
+    The purity (each expert's share of the scenes times the share of its majority side, summed
+    over the experts) is at least the overall majority share ``m`` of the hinted sides, which a
+    side-blind gate reaches, and 1 for a gate that routes by side; we print
+    ``(purity - m) / (1 - m)`` (0: no routing, 1: perfect).
     """
     e = gcnep.plan_suite(planner, heldout.scenes, route_hint)["expert"]
     purity = sum(max(np.sum(route_side[e == k] > 0), np.sum(route_side[e == k] < 0))
                  for k in np.unique(e)) / len(e)
-    return 2 * purity - 1
+    m = max(np.mean(route_side > 0), np.mean(route_side < 0))
+    return float((purity - m) / (1 - m))
 
 
 budget = {}
@@ -560,10 +573,12 @@ for iters, b in budget.items():
 
 # %% [markdown]
 # When the gate does route by side, the winning expert for a side-blind context is one that
-# learned one side, and the CNEP's plans commit to a side; in the trainings where it splits the
-# demonstrations some other way (by scene), its experts average the sides like the CNP. The
-# lines above pair each training's routing with its through-a-pedestrian rate, so the reader
-# can see whether the large gains come only with strong routing.
+# learned one side, and the CNEP's plans commit to a side. The lines above pair each
+# training's routing with its through-a-pedestrian rate, so the reader can see whether the
+# gains come only with strong routing: in our full run they do not. Two-expert trainings
+# whose gate did not route by side still went through pedestrians less often than the CNP in
+# some seeds, so part of the gain has another source; the control CNP-shared (same sampler,
+# no experts) in the verdict below measures how much of it the sampler alone gives.
 
 # %% [markdown]
 # ## Secondary check: trained with the planner's conditioning
@@ -597,8 +612,15 @@ cnp_rate = np.mean(seed_values(static, "CNP", "through_ped"))
 cnep_rate = np.mean(seed_values(static, "CNEP", "through_ped"))
 p_through = [r["through_ped"]["pvalue"] for r in static_tests]
 p_closest = [r["closest_distance"]["pvalue"] for r in static_tests]
-cnep_fewer = all(r["through_ped"]["effect"] < 0 and r["through_ped"]["pvalue"] < alpha
-                 for r in static_tests)
+def fewer_every_seed(tests):
+    """Significantly fewer plans through a pedestrian (McNemar p < alpha) in every seed."""
+    return bool(tests) and all(r["through_ped"]["effect"] < 0
+                               and r["through_ped"]["pvalue"] < alpha for r in tests)
+
+
+cnep_fewer = fewer_every_seed(static_tests)
+control_fewer = fewer_every_seed(control_tests)
+cnep_helped = cnep_fewer and fewer_every_seed(shared_tests)
 cnep_farther = all(r["closest_distance"]["effect"] > 0 and r["closest_distance"]["pvalue"] < alpha
                    for r in static_tests)
 held_closer = all(r["nearest_mode_error"]["effect"] < 0 and r["nearest_mode_error"]["pvalue"]
@@ -616,6 +638,10 @@ print(f"through a pedestrian, static scenes: line {line_rate:.3f}, CNP {cnp_rate
 print("check: the CNP still averages the modes:", bool(cnp_rate >= 0.5 * line_rate))
 print(f"check (main): the CNEP goes through pedestrians less often than the CNP, McNemar "
       f"p < {alpha} in every seed: {cnep_fewer}  (p = {[float(f'{p:.2g}') for p in p_through]})")
+print(f"check: the control CNP-shared alone goes through pedestrians less often than the CNP "
+      f"in every seed (the sampler's share of any gain): {control_fewer}")
+print(f"check (main, fair): the CNEP also beats the control CNP-shared in every seed: "
+      f"{fewer_every_seed(shared_tests)}; so the experts helped: {cnep_helped}")
 print(f"check: the CNEP keeps a larger closest distance, Wilcoxon p < {alpha} in every seed: "
       f"{cnep_farther}  (p = {[float(f'{p:.2g}') for p in p_closest]})")
 print(f"check: on held-out bimodal scenes the CNEP's plans are nearer a demonstrated mode, "
@@ -624,12 +650,15 @@ print("check: the CNEP still averages the modes too:", bool(cnep_rate >= 0.5 * l
 k4_fewer = False
 if k4_tests:
     k4_rate = np.mean(seed_values(static, "CNEP-4", "through_ped"))
-    k4_fewer = all(r["through_ped"]["effect"] < 0 and r["through_ped"]["pvalue"] < alpha
-                   for r in k4_tests)
+    k4_fewer = fewer_every_seed(k4_tests)
     p_k4 = [float(f"{r['through_ped']['pvalue']:.2g}") for r in k4_tests]
     print(f"check: the 4-expert CNEP goes through pedestrians less often than the CNP, McNemar "
           f"p < {alpha} in every seed: {k4_fewer}  (p = {p_k4}; rate {k4_rate:.3f})")
     print("check: the 4-expert CNEP still averages the modes:", bool(k4_rate >= 0.5 * line_rate))
+k4_helped = k4_fewer and fewer_every_seed(k4_shared_tests)
+if k4_tests:
+    print(f"check: the 4-expert CNEP also beats the control CNP-shared in every seed: "
+          f"{fewer_every_seed(k4_shared_tests)}; so the four experts helped: {k4_helped}")
 print(f"check: the CNEP at least halves the CNP's through rate: {bool(cnep_rate < 0.5 * cnp_rate)}")
 print(f"check: the two-expert CNEP's gate routes by side (> 0.5) in every seed: "
       f"{bool(min(routing) > 0.5)}  (routing {np.round(routing, 2).tolist()})")
@@ -639,19 +668,21 @@ print("check: trained on start and goal only, the CNEP is no better than the CNP
 # %% [markdown]
 # How to read the checks. The main check asks for a significant reduction of the plans through
 # a pedestrian in *every* seed, the usual bar for "the idea helped". If it fails while the
-# pooled test above is significant, the CNEP helps a little on average but not reliably. If
-# a planner "still averages the modes", whatever gain there is leaves most of the averaging in
-# place. The half-budget section says where the gain comes from: the experts avoid the average
-# in the trainings where the gate splits the demonstrations by side, and the same recipe lands
-# on such a split in some seeds and budgets and not in others. The start-and-goal recipe
-# isolates the second force of the argument: with every training context side-blind the gate
-# has nothing to route by, and the CNEP plans like the CNP.
+# pooled test above is significant, the CNEP helps a little on average but not reliably. The
+# experts count as having helped only if the CNEP also beats the control CNP-shared, which
+# trains with the CNEP's sampler, in every seed. If a planner "still averages the modes",
+# whatever gain there is leaves most of the averaging in place. The half-budget section pairs
+# the gains with the gate's routing by side; the offset table shows where they come from
+# (scenes whose key pedestrian stands off the line). The start-and-goal recipe isolates the
+# second force of the argument: with every training context side-blind the gate has nothing
+# to route by, and the CNEP plans like the CNP.
 #
-# In the full profile the main check, for the two-expert CNEP, did not hold: as a drop-in
-# replacement for the global CNP, trained and queried the thesis' way, it does not reliably
-# reduce mode averaging, and its gate rarely routed by side. The four-expert CNEP did better:
-# its gate routed by side in every seed, and it went through pedestrians significantly less
-# often than the CNP in every seed. Its check "still averages the modes" says how much of the
+# In the full profile the main check, for the two-expert CNEP, did not hold: against the
+# thesis-recipe CNP it went through pedestrians significantly less often in two of three
+# seeds, though against the control with its own sampler it did in all three; as a drop-in
+# replacement it does not reliably reduce mode averaging, and its gate did not route by side.
+# The four-expert CNEP did better: its gate routed by side in every seed, and it went through
+# pedestrians significantly less often than both the CNP and the control in every seed. Its check "still averages the modes" says how much of the
 # problem that solves; in our full run, far from all of it. With the side hint, the CNP
 # followed the hinted side more faithfully than either CNEP (compare the hint lines), so the
 # experts do not help there.
@@ -727,10 +758,17 @@ if PROFILE == "full":
             rows.append(ResultRow("CNEP-vs-CNP", dataset, f"{metric}_pooled_p", p, 0.0,
                                   len(seeds)))
     # the study's main test (McNemar on the through-pedestrian plans, every seed, p < 0.05)
-    rows.append(ResultRow("CNEP", "random_static_1000", "helped", float(cnep_fewer), 0.0,
+    rows.append(ResultRow("CNEP", "random_static_1000", "helped", float(cnep_helped), 0.0,
                           len(seeds)))
+    for name, tests in (("CNP-shared-vs-CNP", control_tests), ("CNEP-vs-CNP-shared", shared_tests),
+                        ("CNEP-4-vs-CNP-shared", k4_shared_tests)):
+        if tests:
+            rows.append(ResultRow.over_seeds(name, "random_static_1000", "through_ped_diff",
+                                             [t["through_ped"]["effect"] for t in tests]))
+            rows.append(ResultRow.over_seeds(name, "random_static_1000", "through_ped_p",
+                                             [t["through_ped"]["pvalue"] for t in tests]))
     if k4_tests:  # the same test for the 4-expert CNEP
-        rows.append(ResultRow("CNEP-4", "random_static_1000", "helped", float(k4_fewer),
+        rows.append(ResultRow("CNEP-4", "random_static_1000", "helped", float(k4_helped),
                               0.0, len(k4_tests)))
         rows.append(ResultRow.over_seeds("CNEP-4", "bimodal_heldout", "gate_side_routing",
                                          k4_routing))
@@ -746,11 +784,12 @@ if PROFILE == "full":
 #   planner's task genuinely bimodal: the same scene has two equally good answers, and the
 #   CNP of Chapter 3, conditioned on the start and the goal, answers with their average, which
 #   runs through the pedestrian about as often as a straight line.
-# * A CNEP with the same encoder, experts of the decoder's shape and the same thesis recipe can
-#   do better only if its gate splits the demonstrations by side; then its winning expert keeps
-#   to one side even when shown only the start and the goal. With two experts, whether the
-#   gate finds that split depends on the seed and the training budget, and in the full profile
-#   the gain was small and not significant in every seed: the idea did not reliably help.
+# * A CNEP with the same encoder, experts of the decoder's shape and the same thesis recipe
+#   does best when its gate splits the demonstrations by side; then its winning expert keeps
+#   to one side even when shown only the start and the goal. With two experts the gate did not
+#   find that split in the full profile, and the gain, mostly on scenes whose pedestrian stands
+#   off the line, was small and not significant in every seed against the thesis-recipe CNP:
+#   the idea did not reliably help.
 #   With four experts the gate routed by side in every seed and the gain was significant in
 #   every seed, but most plans through a pedestrian remained (the verdict's checks).
 # * The limit is in the loss: the gate is a function of the observations, and the start and

@@ -447,9 +447,12 @@ for a in arms[1:]:
 #   demonstrator's rule (the probe: slow for a person walking at it, faster for one walking
 #   away, on every seed). Against a head-on walker (Figure 3.10) it keeps farther away and
 #   enters the personal zone far less often, and it gets to the goal sooner. In the crowds
-#   (Figure 3.12) it reaches the goal in many more runs, because it no longer stops for people
-#   who are walking away, with no more personal-zone entries and no smaller closest distance
-#   than the position-only CNP. The price: it passes a walker who crosses sideways (Figure
+#   (Figure 3.12) it reaches the goal in many more runs, with no more personal-zone entries
+#   and no smaller closest distance than the position-only CNP; that fits the probe (it keeps
+#   driving when the person ahead walks away), though the crowd runs do not measure the cause
+#   directly. Time to goal is averaged over the successful runs of each task, so where one arm
+#   times out more often (the position-only CNP in the crowds) the two averages cover
+#   different runs: read the time-to-goal tests in the crowds with that in mind. The price: it passes a walker who crosses sideways (Figure
 #   3.11) and a standing person (Table 3.1) closer than before, though practically never
 #   inside their personal zone, and it cuts in front of the sideways walker a little more
 #   often (the "passes behind" line). Pooled over both crossing suites, the pre-declared main
@@ -539,8 +542,9 @@ print(f"notebook ran in {time.perf_counter() - notebook_start:.0f} s")
 #   velocity learns the difference (the probe) and predicts held-out demonstrations better.
 # * In the full study (five training seeds, paired Wilcoxon tests over tasks) the
 #   ground-velocity CNP keeps farther from a person walking at it, enters their personal zone
-#   less often, is faster, and times out in far fewer crowds without more intrusions; it
-#   passes sideways walkers and standing people closer, but outside their personal zone.
+#   less often, is faster past one person, and times out in far fewer crowds without more
+#   intrusions; it passes sideways walkers and standing people closer, but outside their
+#   personal zone.
 # * The relative velocity of the world's observation also encodes the robot's own velocity,
 #   and the CNP trained on it learns mostly that: faster, but with more intrusions in crowds
 #   and no gain against the head-on walker. Which velocity one feeds matters.

@@ -70,8 +70,10 @@ notebook_start = time.perf_counter()
 #
 # * **train**: the protocol's 50 tests on training trajectories (what Table 4.3 reports);
 # * **val**: 40 tests on the validation split, the only data the pruning rule looks at;
-# * **held-out**: 60 tests on fresh trajectories of the same family that no training or
-#   model selection has seen; the main error comparison uses these.
+# * **held-out**: 60 tests on fresh draws of the same family that no training or model
+#   selection has seen; the main error comparison uses these. The family is deterministic up
+#   to one offset per trajectory, so a fresh draw lies close to some training trajectory of
+#   its mode: these are new *tests*, not new kinds of trajectories.
 
 # %%
 fig, axes = plt.subplots(1, len(MODES), figsize=(3.2 * len(MODES), 2.8), sharey=True)
@@ -379,10 +381,12 @@ ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
 plt.show()
 
 # %% [markdown]
-# How often each rule is exactly right, against two references: "always keep all 8" (never
-# right here) and a guess uniform over 1 to 8 (right with probability 1/8); an exact binomial
-# test asks whether a rule beats the guess. The 4-mode set tuned $\tau$ and `tol`, so the
-# runs on the other sets are also counted separately.
+# How often each rule is exactly right, against three references: "always keep all 8" (never
+# right here), a guess uniform over 1 to 8 (right with probability 1/8; an exact binomial test
+# asks whether a rule beats it) and the best *constant* answer in hindsight (the one value of
+# K that is right most often over these runs), a stronger reference than the guess. The
+# 4-mode set tuned $\tau$ and `tol`, so the runs on the other sets are also counted
+# separately.
 
 # %%
 others = n_of != tune_modes
@@ -403,6 +407,17 @@ for rule in ("share", "merge"):
           f"{r['n_out']} (p = {r['p_out']:.2g}); mean |K - modes| {r['mae']:.2f}; "
           f"{r['over']} over-, {r['under']} under-counts")
 print(f"always 8: exact 0/{len(n_of)}, mean |K - modes| {mae_all8:.2f}")
+const_hits = {k: int((n_of == k).sum()) for k in range(1, ec.N_EXPERTS + 1)}
+best_const = max(const_hits, key=lambda k: (const_hits[k], -np.abs(k - n_of).mean()))
+const = {"k": best_const, "hits": const_hits[best_const],
+         "mae": float(np.abs(best_const - n_of).mean())}
+print(f"best constant answer (always {const['k']}): exact {const['hits']}/{len(n_of)}, "
+      f"mean |K - modes| {const['mae']:.2f}")
+for rule in ("share", "merge"):
+    r = recovery[rule]
+    r["beats_constant"] = r["hits"] > const["hits"] and r["mae"] < const["mae"]
+    print(f"check: rule {1 if rule == 'share' else 2} beats the best constant answer on both "
+          f"exact hits and mean error: {r['beats_constant']}")
 for rule in ("share", "merge"):
     rec = recovered[rule, "over"]
     by_mode = ", ".join(f"{n}: {int((rec[n_of == n] == n).sum())}/{int((n_of == n).sum())}"
@@ -465,10 +480,13 @@ ax.legend(fontsize=7, ncol=2)
 plt.show()
 
 # %% [markdown]
-# The statistics pair the same held-out tests: for each set and test, the error averaged over
-# seeds, so each comparison has (number of sets) × 60 pairs; Wilcoxon's signed-rank test,
-# two-sided, asks whether one model's errors are systematically above the other's. The main
-# comparison is rule 2's fine-tuned model against the oracle.
+# The unit of the main test is the *training run*: each (set, seed) pair gives one mean
+# held-out error per model, so a comparison has (number of sets) × (number of seeds) pairs, and
+# Wilcoxon's signed-rank test, two-sided, asks whether one model's runs are systematically
+# worse than the other's. That counts the variation between trainings, which is what the
+# question is about. The test-level version (each set's 60 held-out tests, errors averaged
+# over seeds: 300 pairs) is printed beside it; it ignores that variation and gives smaller
+# p-values. The main comparison is rule 2's fine-tuned model against the oracle.
 
 # %%
 def paired(a_name, b_name):
@@ -476,12 +494,18 @@ def paired(a_name, b_name):
     pa = np.concatenate([a[n_of == n].mean(axis=0) for n in MODES])
     pb = np.concatenate([b[n_of == n].mean(axis=0) for n in MODES])
     # identical errors (pruning that changed no prediction) leave nothing to rank: p = 1
-    p = (1.0 if np.allclose(pa, pb, rtol=0, atol=1e-12)
-         else float(stats.wilcoxon(pa, pb, alternative="two-sided").pvalue))
+    ra, rb = a.mean(axis=1), b.mean(axis=1)  # one mean per training run (set, seed)
+
+    def wilcoxon(x, y):
+        # identical errors (pruning that changed no prediction) leave nothing to rank: p = 1
+        return (1.0 if np.allclose(x, y, rtol=0, atol=1e-12)
+                else float(stats.wilcoxon(x, y, alternative="two-sided").pvalue))
+
     return {"mean_a": float(pa.mean()), "mean_b": float(pb.mean()),
-            "ratio": float(pa.mean() / pb.mean()), "p": p,
-            "a_better": float(np.mean(pa < pb)), "a_worse": float(np.mean(pa > pb)),
-            "n": len(pa)}
+            "ratio": float(pa.mean() / pb.mean()), "p": wilcoxon(ra, rb), "n": len(ra),
+            "runs_worse": int(np.sum(ra > rb)), "p_tests": wilcoxon(pa, pb),
+            "n_tests": len(pa), "a_better": float(np.mean(pa < pb)),
+            "a_worse": float(np.mean(pa > pb))}
 
 
 PAIRS = (("CNEP-K8-merged-ft", "CNEP-oracle"), ("CNEP-K8-pruned-ft", "CNEP-oracle"),
@@ -492,8 +516,9 @@ comparisons = {}
 for a, b in PAIRS:
     comparisons[a, b] = c = paired(a, b)
     print(f"{a} vs {b}: MAD {c['mean_a']:.4f} vs {c['mean_b']:.4f} (ratio {c['ratio']:.2f}); "
+          f"worse on {c['runs_worse']}/{c['n']} runs, Wilcoxon p = {c['p']:.3g} (runs); "
           f"lower on {100 * c['a_better']:.0f}%, higher on {100 * c['a_worse']:.0f}% of "
-          f"{c['n']} tests; Wilcoxon p = {c['p']:.3g}")
+          f"{c['n_tests']} tests, p = {c['p_tests']:.3g} (tests)")
 
 # %% [markdown]
 # ## What the batch-entropy term does
@@ -612,9 +637,10 @@ print(f"* Accuracy: rule 2 + fine-tune vs the oracle: {verdict_p(main)}; vs the 
 print(f"* Without the batch-entropy term a single expert takes (almost) every test on "
       f"{int(collapsed.sum())}/{len(collapsed)} runs, and the held-out MAD of those runs is "
       f"{var_mad:.3f} against {thesis_mad:.3f} with the term.")
-useful = r2["p"] < 0.05 and main["p"] >= 0.05
+useful = r2["p"] < 0.05 and r2["beats_constant"] and main["p"] >= 0.05
 print("So: " + ("starting from K = 8 and pruning by win share and merging costs no detectable "
-                "accuracy against knowing K, and finds the mode count more often than chance, "
+                "accuracy against knowing K, and finds the mode count more often than chance and "
+                "than the best constant answer, "
                 f"but it is exact on only {r2['hits']} of {r2['n']} runs; read the recovered K "
                 "as an estimate, not a count." if useful else
                 "on these runs the pruning rules do not give both a reliable mode count and "
@@ -661,6 +687,10 @@ if PROFILE == "full":
             rows.append(ResultRow(label, "untuned_sets", "binomial_p_vs_chance", r["p_out"],
                                   n=r["n_out"]))
     rows.append(ResultRow("always K8", "all", "recovered_k_abs_error", mae_all8, n=len(n_of)))
+    rows.append(ResultRow(f"always K{const['k']} (best constant)", "all", "exact_recovery_rate",
+                          const["hits"] / len(n_of), n=len(n_of)))
+    rows.append(ResultRow(f"always K{const['k']} (best constant)", "all",
+                          "recovered_k_abs_error", const["mae"], n=len(n_of)))
     # the verdict of the report: rule 2 beats chance and costs no detectable accuracy
     rows.append(ResultRow("rule 2 (win share, then merge)", "all", "helped", float(useful)))
     for key, method in (("usage_perplexity", "usage perplexity"),
@@ -672,6 +702,8 @@ if PROFILE == "full":
             rows.append(ResultRow(method, "all", "spearman_p", trend[key][1], n=len(n_of)))
     for (a, b), c in comparisons.items():
         rows.append(ResultRow(f"{a} vs {b}", "all", "wilcoxon_p", c["p"], n=c["n"]))
+        rows.append(ResultRow(f"{a} vs {b}", "all", "wilcoxon_p_tests", c["p_tests"],
+                              n=c["n_tests"]))
         rows.append(ResultRow(f"{a} vs {b}", "all", "mad_ratio", c["ratio"], n=c["n"]))
     out = Path(lfdbook.__file__).resolve().parent.parent / "results"
     wall = time.perf_counter() - notebook_start
@@ -690,9 +722,14 @@ print(f"notebook ran in {time.perf_counter() - notebook_start:.1f} s")
 #   prediction, do follow it. Keeping the experts that win at least a share $\tau$ of the
 #   validation tests (rule 1) needs no labels and no retraining, and leaves every prediction
 #   whose winner survives unchanged; then removing experts whose loss costs (almost) nothing on
-#   the validation tests (rule 2) takes out experts that share a mode with another one.
-# * Both rules beat a guess and "keep all 8", but neither is a reliable counter here: the
-#   verdict lists how often each is exact and in which direction it errs. Where a trained model
+#   the validation tests (rule 2) is meant to take out experts that duplicate another one.
+#   On the larger sets it also removes experts that own a mode of their own (the models have
+#   not separated those modes, so removing them costs little on validation), which is why it
+#   under-counts there.
+# * Compare each rule with the uniform guess, the best constant answer and "keep all 8" in
+#   the checks above; neither is a reliable counter here: the verdict lists how often each is
+#   exact and in which direction it errs. The tolerance of rule 2 is hardly tuned: the tuning
+#   error is flat over most of its grid (printed where it is chosen). Where a trained model
 #   has not separated the modes (the larger sets, at this training budget), there is nothing in
 #   its gate to count, and the rules count what the model learned, not what the data hold.
 # * Pruning is cheap in accuracy: compare the pruned and fine-tuned models with the oracle and

@@ -81,6 +81,10 @@ def test_bad_usage_tau_keep_and_specs():
                        "batch_scale": 1.0, "keep": [0]})
     with pytest.raises(TypeError, match="spec"):
         ec.check_spec([1, 2])
+    with pytest.raises(ValueError, match="not in keep"):
+        ec.keep_after_merge([0, 1, 2], [(5, 0.0)], 0.1)
+    with pytest.raises(TypeError, match="rng"):
+        ec.pair_tests(ec.heldout_demos(2), [[0.0]], 3, rng=None)
 
 
 # -- pruning on a hand-set CNEP -------------------------------------------------------------------
@@ -182,8 +186,9 @@ def test_mode_sets_extend_the_table_4_3_protocol():
     assert cnep_protocol.tests_equal(ec.mode_tests(3), ec.mode_tests(3))  # seeded
     held = ec.heldout_demos(3)
     assert held.n_demos == 3 * ec.HELDOUT_PER_MODE
-    # fresh offsets: no held-out trajectory is a training one
-    assert np.abs(held.Y[:, None, :, 0] - train3.Y[None, :, :, 0]).max(axis=2).min() > 0
+    # held-out draws are seeded apart from the training set (a different stream, not a copy)
+    np.testing.assert_array_equal(held.Y, ec.heldout_demos(3).Y)
+    assert not np.allclose(held.Y[: train3.n_demos], train3.Y[: held.n_demos])
     assert len(ec.mode_tests(5, "heldout")) == ec.N_HELDOUT_TESTS
 
 
@@ -214,3 +219,15 @@ def test_short_training_concentrates_wins_on_as_many_experts_as_modes(tmp_path):
     # cached: a second call loads the same weights
     again = ec.train_cnep(spec, cache_dir=tmp_path)
     torch.testing.assert_close(again.gate.weight, model.gate.weight)
+
+
+def test_cache_keys_tell_specs_and_settings_apart(monkeypatch):
+    base = {"n_modes": 2, "n_experts": 8, "seed": 0, "n_iters": 100, "batch_scale": 1.0}
+    keys = {ec.spec_key(base), ec.spec_key({**base, "batch_scale": 0.0}),
+            ec.spec_key({**base, "seed": 1}),
+            ec.spec_key({**base, "keep": [0, 1], "finetune_iters": 10}),
+            ec.spec_key({**base, "keep": [0, 2], "finetune_iters": 10})}
+    assert len(keys) == 5
+    before = ec.spec_key(base)
+    monkeypatch.setattr(ec, "RECIPE", {**ec.RECIPE, "lr": 3e-4})
+    assert ec.spec_key(base) != before  # a changed recipe retrains instead of loading

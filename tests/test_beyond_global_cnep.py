@@ -198,7 +198,7 @@ def test_cnep_planner_shapes_and_winner_take_all():
     assert not np.allclose(hinted["plans"], out["plans"])
 
 
-def test_cnp_planner_with_hint_matches_plain_conditioning_without_it():
+def test_cnp_planner_takes_the_hint_as_a_third_observation():
     torch.manual_seed(0)
     model = CNMP(d_y=2, d_gamma=4 + 3 * gc.K_PEDS, encoder_widths=(16,), latent_dim=16,
                  decoder_widths=(16,))
@@ -207,7 +207,10 @@ def test_cnp_planner_with_hint_matches_plain_conditioning_without_it():
     plain = gcnep.plan_suite(planner, scenes)["plans"]
     hint = (np.array([0.0]), np.array(scenes[0].start)[None])  # a repeat of the start
     assert plain.shape == (1, gc.N_STEPS, 2)
-    assert gcnep.plan_suite(planner, scenes, hint)["plans"].shape == plain.shape
+    hinted = gcnep.plan_suite(planner, scenes, hint)["plans"]
+    assert hinted.shape == plain.shape and np.all(np.isfinite(hinted))
+    # a repeated start changes the mean over the observations, so the hint reaches the model
+    assert not np.allclose(hinted, plain)
 
 
 def test_planners_reject_bad_input():

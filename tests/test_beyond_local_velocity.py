@@ -140,6 +140,8 @@ def test_bad_inputs(tiny_model, sfm_episode):
         lv.velocity_row(np.zeros((2, 33)))
     with pytest.raises(ValueError, match="sensor_range"):
         lv.velocity_row(np.zeros(33), sensor_range=-1.0)
+    with pytest.raises(ValueError, match="goal"):
+        lv.velocity_row(np.zeros(33), goal=[1.0, 2.0, 3.0])
     with pytest.raises(ValueError, match="skip_start"):
         lv.velocity_rows_of([], skip_start=-1.0)
     five = LocalDataset(X=np.zeros((40, 5)), Y=np.zeros((40, 2)), episode=np.zeros(40, int),

@@ -81,6 +81,10 @@ def test_other_functions_reject_bad_input():
         bp.conditioning_tests(data, "random", rng=1)
     with pytest.raises(ValueError, match="fraction"):
         data.split(1.5)
+    with pytest.raises(ValueError, match="one value per curve"):
+        bp.mode_curves(np.linspace(0, 1, 5), [2.0, 2.5], [1.0], [0.5, 0.5], 0)
+    with pytest.raises(TypeError, match="ConditioningTests"):
+        bp.predict_tests(None, data, np.zeros((12, 1, 5), int))
 
 
 # -- protocols and metrics ---------------------------------------------------------------------

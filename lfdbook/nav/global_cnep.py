@@ -1,8 +1,8 @@
 """A CNEP as the navigation global planner, on demonstrations that pass on either side.
 
-Thesis Sections 4.5 and 6.2 propose to carry the experts of Chapter 4 back to navigation: a
-Conditional Neural Expert Process (:class:`lfdbook.cnep.CNEP`) in place of the global CNP of
-Section 3.2.1, so that demonstrations which pass a pedestrian on different sides are no longer
+Thesis Section 6.2 leaves open how well the experts of Chapter 4 model navigation; here a
+Conditional Neural Expert Process (:class:`lfdbook.cnep.CNEP`) takes the place of the global
+CNP of Section 3.2.1, so that demonstrations which pass a pedestrian on different sides are no longer
 averaged into a path through the pedestrian.  The SFM demonstrations of notebook 03a hardly
 test that: the demonstrator's side is almost a deterministic function of the scene (it flips
 with the sign of the pedestrian's lateral offset).  This module
@@ -87,7 +87,12 @@ HALF_WIDTH_RANGE = (1.5, 2.5)
 #: Training recipes: the thesis' (1-10 random observations, NLL) and start+goal observations.
 RECIPES = ("random", "endpoints")
 #: Methods of :func:`trained_planner`: the global CNP and the CNEP with 2 or 4 experts.
-METHODS = {"CNP": ("cnp", 0), "CNEP": ("cnep", 2), "CNEP-4": ("cnep", 4)}
+METHODS = {"CNP": ("cnp", 0), "CNEP": ("cnep", 2), "CNEP-4": ("cnep", 4),
+           "CNP-shared": ("cnp", 0)}
+#: Methods that draw one set of observation times per batch (``shared_times``) under the
+#: random recipe: the CNEPs (the sampler that makes their gate split a batch) and the control
+#: CNP "CNP-shared", which separates the effect of the sampler from that of the experts.
+SHARED_TIMES_METHODS = ("CNEP", "CNEP-4", "CNP-shared")
 
 #: Budgets per run profile; the CNP and CNEP of a profile get the same data and iterations.
 #: ``seeds`` train the main pair, ``k4_seeds`` the 4-expert CNEP, ``endpoint_seeds`` the pair
@@ -641,6 +646,7 @@ def trained_planner(method: str, profile: str, seed: int = 0, *, recipe: str = "
     if n_iters is not None:
         cfg["iters"] = check_positive_int("n_iters", n_iters)
     kind, k = METHODS[method]
+    shared = method in SHARED_TIMES_METHODS and recipe == "random"
     spec = {"kind": kind, "n_experts": k, "recipe": recipe, "n_demos": cfg["n_demos"],
             "demo_seed": cfg["demo_seed"], "demonstrator": "detour-v1",
             "clearance": list(CLEARANCE_RANGE), "half_width": list(HALF_WIDTH_RANGE),
@@ -648,15 +654,17 @@ def trained_planner(method: str, profile: str, seed: int = 0, *, recipe: str = "
             "lr": cfg["lr"], "batch": cfg["batch"], "seed": seed,
             "encoder": list(gc.CNP_ENCODER), "query": list(gc.CNP_QUERY),
             "latent": gc.CNP_LATENT, "n_max": gc.CNP_N_MAX,
-            "shared_times": kind == "cnep" and recipe == "random"}
+            "shared_times": shared}
 
     def train():
         demos = _bimodal(cfg["n_demos"], cfg["demo_seed"]).demos
         return train_global_model(demos, kind=kind, n_experts=max(k, 1), recipe=recipe,
                                   n_iters=cfg["iters"], seed=seed, lr=cfg["lr"],
-                                  batch_size=cfg["batch"])
+                                  batch_size=cfg["batch"],
+                                  shared_times=shared if recipe == "random" else None)
 
-    model = cached_model(f"bimodal-{kind}{k or ''}-{recipe}", spec, train)
+    suffix = "-shared" if method == "CNP-shared" else ""
+    model = cached_model(f"bimodal-{kind}{k or ''}-{recipe}{suffix}", spec, train)
     if kind == "cnp":
         return gc.GlobalPlanner(model, "cnp", name=method)
     return CNEPPlanner(model, name=method)

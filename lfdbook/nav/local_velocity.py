@@ -132,6 +132,10 @@ def velocity_row(obs, goal=None, *, frame: str = "relative",
     obs = np.asarray(obs)
     if obs.ndim != 1:
         raise ValueError(f"obs must be one observation (1-D), got shape {obs.shape}")
+    if goal is not None:
+        goal = np.asarray(goal, float)
+        if goal.shape != (2,) or not np.all(np.isfinite(goal)):
+            raise ValueError(f"goal must be a finite (x, y) point, got {goal!r}")
     row = local_features_from_observation(obs, 1, num_peds_observed=num_peds_observed,
                                           include_ped_velocity=True, goal=goal)
     if row[6] and math.hypot(row[2], row[3]) > range_:
