@@ -682,8 +682,9 @@ print("check: trained on start and goal only, the CNEP is no better than the CNP
 # seeds, though against the control with its own sampler it did in all three; as a drop-in
 # replacement it does not reliably reduce mode averaging, and its gate did not route by side.
 # The four-expert CNEP did better: its gate routed by side in every seed, and it went through
-# pedestrians significantly less often than both the CNP and the control in every seed. Its check "still averages the modes" says how much of the
-# problem that solves; in our full run, far from all of it. With the side hint, the CNP
+# pedestrians significantly less often than both the CNP and the control in every seed. Its
+# check "still averages the modes" says how much of the problem that solves; in our full run,
+# far from all of it. With the side hint, the CNP
 # followed the hinted side more faithfully than either CNEP (compare the hint lines), so the
 # experts do not help there.
 #

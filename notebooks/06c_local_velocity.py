@@ -452,8 +452,9 @@ for a in arms[1:]:
 #   driving when the person ahead walks away), though the crowd runs do not measure the cause
 #   directly. Time to goal is averaged over the successful runs of each task, so where one arm
 #   times out more often (the position-only CNP in the crowds) the two averages cover
-#   different runs: read the time-to-goal tests in the crowds with that in mind. The price: it passes a walker who crosses sideways (Figure
-#   3.11) and a standing person (Table 3.1) closer than before, though practically never
+#   different runs: read the time-to-goal tests in the crowds with that in mind. The price:
+#   it passes a walker who crosses sideways (Figure 3.11) and a standing person (Table 3.1)
+#   closer than before, though practically never
 #   inside their personal zone, and it cuts in front of the sideways walker a little more
 #   often (the "passes behind" line). Pooled over both crossing suites, the pre-declared main
 #   comparison, its personal-zone entries drop while its closest distance does not change: the

@@ -2,10 +2,10 @@
 
 Thesis Section 6.2 leaves open how well the experts of Chapter 4 model navigation; here a
 Conditional Neural Expert Process (:class:`lfdbook.cnep.CNEP`) takes the place of the global
-CNP of Section 3.2.1, so that demonstrations which pass a pedestrian on different sides are no longer
-averaged into a path through the pedestrian.  The SFM demonstrations of notebook 03a hardly
-test that: the demonstrator's side is almost a deterministic function of the scene (it flips
-with the sign of the pedestrian's lateral offset).  This module
+CNP of Section 3.2.1, so that demonstrations which pass a pedestrian on different sides are
+no longer averaged into a path through the pedestrian.  The SFM demonstrations of notebook
+03a hardly test that: the demonstrator's side is almost a deterministic function of the scene
+(it flips with the sign of the pedestrian's lateral offset).  This module
 
 * records a **bimodal** demonstration set (:func:`bimodal_demonstrations`): the scenes are
   drawn exactly like the Figure 3.9 suite (:func:`lfdbook.nav.scenarios.random_static_suite`,
