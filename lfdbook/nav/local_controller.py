@@ -393,7 +393,16 @@ class LocalCNPController:
     :meth:`velocity` the CNP's mean velocity for a row, one batch-1 pass through the query
     network with the latent of the conditioning observations cached (its first layer's share of
     the latent folded into the bias).
+
+    A subclass with another input row sets :attr:`row_width` and :attr:`default_condition`
+    and overrides :meth:`features` (e.g. :class:`lfdbook.nav.local_velocity.
+    VelocityCNPController`).
     """
+
+    #: Width of the input row (the model's ``d_gamma``).
+    row_width = D_X
+    #: The conditioning ``(rows, velocities)`` used when ``condition`` is None.
+    default_condition = GOAL_OBSERVATION
 
     def __init__(self, model, *, max_speed: float = 1.0, sensor_range: float = SENSOR_RANGE,
                  num_peds_observed: int = DEFAULT_NUM_PEDS_OBSERVED, condition=None,
@@ -403,8 +412,9 @@ class LocalCNPController:
         if not isinstance(model, CNMP) or not isinstance(model.phase, NoPhase):
             raise TypeError(f"model must be a CNMP with NoPhase (the local CNP), got "
                             f"{type(model).__name__}")
-        if model.d_gamma != D_X or model.d_y != 2:
-            raise ValueError(f"model must have d_gamma={D_X} and d_y=2, got "
+        width = self.row_width
+        if model.d_gamma != width or model.d_y != 2:
+            raise ValueError(f"model must have d_gamma={width} and d_y=2, got "
                              f"d_gamma={model.d_gamma}, d_y={model.d_y}")
         self.model = model.eval()
         self.max_speed = check_positive_float("max_speed", max_speed)
@@ -413,8 +423,8 @@ class LocalCNPController:
         if not isinstance(name, str) or not name:
             raise TypeError(f"name must be a non-empty string, got {name!r}")
         self.name = name
-        rows, vels = GOAL_OBSERVATION if condition is None else condition
-        rows = as_array("condition rows", rows, ndim=(1, 2), last_dim=D_X).reshape(-1, D_X)
+        rows, vels = self.default_condition if condition is None else condition
+        rows = as_array("condition rows", rows, ndim=(1, 2), last_dim=width).reshape(-1, width)
         vels = as_array("condition velocities", vels, ndim=(1, 2), last_dim=2).reshape(-1, 2)
         if rows.shape[0] != vels.shape[0]:
             raise ValueError(f"condition must hold as many rows as velocities, got "
@@ -433,7 +443,7 @@ class LocalCNPController:
             self._b0 = (self._r @ first.weight[:, :latent].T + first.bias).clone()
             self._rest = torch.nn.Sequential(*layers[1:])
         self._goal: np.ndarray | None = None
-        self._buf = np.zeros(D_X, np.float32)
+        self._buf = np.zeros(width, np.float32)
 
     @classmethod
     def for_env(cls, env, model, **kwargs) -> LocalCNPController:
@@ -471,10 +481,10 @@ class LocalCNPController:
                          sensor_range=self.sensor_range)
 
     def velocity(self, row) -> np.ndarray:
-        """The CNP's mean velocity (2,) [m/s] for an input row (5,): one batch-1 query."""
+        """The CNP's mean velocity (2,) [m/s] for an input row: one batch-1 query."""
         x = np.asarray(row)
-        if x.shape != (D_X,):
-            raise ValueError(f"row must have shape ({D_X},), got {x.shape}")
+        if x.shape != (self.row_width,):
+            raise ValueError(f"row must have shape ({self.row_width},), got {x.shape}")
         buf = self._buf
         buf[:] = x
         with torch.inference_mode():
@@ -496,7 +506,7 @@ class LocalCNPController:
 
     def predict_rows(self, rows) -> np.ndarray:
         """Mean velocities (N, 2) of many rows at once (the model's batched prediction)."""
-        rows = as_array("rows", rows, ndim=2, last_dim=D_X)
+        rows = as_array("rows", rows, ndim=2, last_dim=self.row_width)
         c = self.conditioning()
         pred = self.model.predict(c["obs_t"], c["obs_y"], np.zeros(rows.shape[0]),
                                   obs_context=c["obs_context"], query_context=rows)

@@ -47,7 +47,6 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import torch
 
 from lfdbook._validation import (
     as_array,
@@ -258,75 +257,26 @@ class VelocityCNPController(lc.LocalCNPController):
 
     Notes
     -----
-    The controller protocol (``reset``, ``set_goal``, ``__call__``), ``for_env`` and
-    ``conditioning`` are inherited; :meth:`features`, :meth:`velocity` and
-    :meth:`predict_rows` take 7-column rows.
+    Everything but :meth:`features` is inherited; :meth:`velocity` and :meth:`predict_rows`
+    take 7-column rows (:attr:`row_width`).
     """
+
+    row_width = D_X_VEL
+    default_condition = GOAL_OBSERVATION_VEL
 
     def __init__(self, model, *, frame: str = "relative", max_speed: float = 1.0,
                  sensor_range: float = lc.SENSOR_RANGE,
                  num_peds_observed: int = DEFAULT_NUM_PEDS_OBSERVED, condition=None,
                  name: str = "CNP-velocity"):
-        from lfdbook.cnp import CNMP, NoPhase
-
-        if not isinstance(model, CNMP) or not isinstance(model.phase, NoPhase):
-            raise TypeError(f"model must be a CNMP with NoPhase (the local CNP), got "
-                            f"{type(model).__name__}")
-        if model.d_gamma != D_X_VEL or model.d_y != 2:
-            raise ValueError(f"model must have d_gamma={D_X_VEL} and d_y=2, got "
-                             f"d_gamma={model.d_gamma}, d_y={model.d_y}")
         self.frame = _check_frame(frame)
-        self.model = model.eval()
-        self.max_speed = check_positive_float("max_speed", max_speed)
-        self.sensor_range = check_positive_float("sensor_range", sensor_range)
-        self.num_peds_observed = check_positive_int("num_peds_observed", num_peds_observed)
-        if not isinstance(name, str) or not name:
-            raise TypeError(f"name must be a non-empty string, got {name!r}")
-        self.name = name
-        rows, vels = GOAL_OBSERVATION_VEL if condition is None else condition
-        rows = as_array("condition rows", rows, ndim=(1, 2), last_dim=D_X_VEL).reshape(-1,
-                                                                                     D_X_VEL)
-        vels = as_array("condition velocities", vels, ndim=(1, 2), last_dim=2).reshape(-1, 2)
-        if rows.shape[0] != vels.shape[0]:
-            raise ValueError(f"condition must hold as many rows as velocities, got "
-                             f"{rows.shape[0]} and {vels.shape[0]}")
-        self.condition = (rows, vels)
-        with torch.inference_mode():
-            obs = torch.cat([torch.as_tensor(rows, dtype=torch.float32),
-                             torch.as_tensor(vels, dtype=torch.float32)], dim=-1)[None]
-            r = model.encoder(obs).mean(1)
-            layers = list(model.decoder)
-            first, latent = layers[0], model.latent_dim
-            # [r, x] @ W.T + b == x @ W[:, latent:].T + (r @ W[:, :latent].T + b)
-            self._w0 = first.weight[:, latent:].T.contiguous().clone()
-            self._b0 = (r @ first.weight[:, :latent].T + first.bias).clone()
-            self._rest = torch.nn.Sequential(*layers[1:])
-        self._goal = None
-        self._buf = np.zeros(D_X_VEL, np.float32)
+        super().__init__(model, max_speed=max_speed, sensor_range=sensor_range,
+                         num_peds_observed=num_peds_observed, condition=condition, name=name)
 
     def features(self, obs) -> np.ndarray:
         """The velocity-aware row (7,) of ``obs`` for the current goal (:func:`velocity_row`)."""
         return velocity_row(obs, self._goal, frame=self.frame,
                             num_peds_observed=self.num_peds_observed,
                             sensor_range=self.sensor_range)
-
-    def velocity(self, row) -> np.ndarray:
-        """The CNP's mean velocity (2,) [m/s] for a row (7,): one batch-1 query."""
-        x = np.asarray(row)
-        if x.shape != (D_X_VEL,):
-            raise ValueError(f"row must have shape ({D_X_VEL},), got {x.shape}")
-        self._buf[:] = x
-        with torch.inference_mode():
-            h = torch.relu(torch.addmm(self._b0, torch.from_numpy(self._buf)[None], self._w0))
-            out = self._rest(h)
-        return out[0, :2].numpy().astype(np.float64)
-
-    def predict_rows(self, rows) -> np.ndarray:
-        """Mean velocities (N, 2) of many 7-column rows at once."""
-        rows = as_array("rows", rows, ndim=2, last_dim=D_X_VEL)
-        c = self.conditioning()
-        return self.model.predict(c["obs_t"], c["obs_y"], np.zeros(rows.shape[0]),
-                                  obs_context=c["obs_context"], query_context=rows).mean
 
     def __repr__(self) -> str:
         return (f"VelocityCNPController({self.name!r}, frame={self.frame!r}, "
