@@ -630,14 +630,14 @@ def paired_wilcoxon(a, b) -> dict:
     Returns ``statistic``, ``p``, ``n``, ``median_diff`` (median of ``a - b``) and
     ``a_better`` (fraction of pairs with ``a < b``).
     """
-    from scipy import stats
+    from lfdbook.nav.stats import paired_wilcoxon as wilcoxon
 
     a, b = np.asarray(a, float), np.asarray(b, float)
     if a.shape != b.shape or a.ndim != 1 or a.size < 2:
         raise ValueError(f"a and b must be 1-D, of equal length >= 2; got {a.shape}, {b.shape}")
-    res = stats.wilcoxon(a, b, alternative="two-sided")
-    return {"statistic": float(res.statistic), "p": float(res.pvalue), "n": int(a.size),
-            "median_diff": float(np.median(a - b)), "a_better": float(np.mean(a < b))}
+    res = wilcoxon(a, b)
+    return {"statistic": res.statistic, "p": res.pvalue, "n": int(a.size),
+            "median_diff": res.median_diff, "a_better": float(np.mean(a < b))}
 
 
 # -- figures -----------------------------------------------------------------------------------

@@ -53,6 +53,7 @@ from lfdbook.demos import Demonstrations
 from lfdbook.nav import global_controller as gc
 from lfdbook.nav.demonstrations import global_context
 from lfdbook.nav.learning import cached_model
+from lfdbook.nav.stats import paired_wilcoxon
 from lfdbook.nav.world import Scenario, ScenarioConfig, random_scenario
 from lfdbook.seeding import check_seed, seed_everything
 
@@ -346,14 +347,10 @@ def paired_tests(a: Mapping[str, np.ndarray], b: Mapping[str, np.ndarray]) -> di
         xa, xb = np.asarray(a[key], float), np.asarray(b[key], float)
         if xa.shape != xb.shape:
             raise ValueError(f"{key}: a and b score different numbers of scenes")
-        diff = xa - xb
-        if np.all(diff == 0):
-            stat, p = 0.0, 1.0
-        else:
-            res = stats.wilcoxon(xa, xb)
-            stat, p = float(res.statistic), float(res.pvalue)
-        out[key] = {"test": "wilcoxon", "statistic": stat, "pvalue": p,
-                    "effect": float(diff.mean()), "a": float(xa.mean()), "b": float(xb.mean())}
+        w = paired_wilcoxon(xa, xb)
+        out[key] = {"test": "wilcoxon", "statistic": w.statistic, "pvalue": w.pvalue,
+                    "effect": float((xa - xb).mean()), "a": float(xa.mean()),
+                    "b": float(xb.mean())}
     ta, tb = np.asarray(a["through_ped"]) > 0, np.asarray(b["through_ped"]) > 0
     if ta.shape != tb.shape:
         raise ValueError("through_ped: a and b score different numbers of scenes")

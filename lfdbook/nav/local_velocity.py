@@ -44,16 +44,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
 from lfdbook._validation import (
     as_array,
-    check_layout,
     check_positive_float,
     check_positive_int,
-    numeric_array,
 )
 from lfdbook.nav import local_controller as lc
 from lfdbook.nav import metrics
@@ -63,6 +60,7 @@ from lfdbook.nav.demonstrations import (
     local_dataset,
     local_features_from_observation,
 )
+from lfdbook.nav.stats import PairedTest, paired_wilcoxon
 from lfdbook.nav.world import DEFAULT_NUM_PEDS_OBSERVED, Episode, SocialNavEnv, split_observation
 from lfdbook.profiles import get_profile
 from lfdbook.seeding import check_seed
@@ -351,53 +349,6 @@ def per_task_metrics(episodes: Sequence[Episode], keys=STUDY_METRICS) -> dict[st
         raise ValueError(f"keys must be metric names of lfdbook.nav.metrics, got {bad}")
     rows = [metrics.metrics_of_episode(e).as_dict() for e in episodes]
     return {k: np.array([float(r[k]) for r in rows]) for k in keys}
-
-
-@dataclass(frozen=True)
-class PairedTest:
-    """A two-sided Wilcoxon signed-rank test of paired per-task values (:func:`paired_wilcoxon`).
-
-    ``statistic`` and ``pvalue`` (1.0 when every pair is tied), ``n`` pairs, ``n_nonzero``
-    untied pairs, ``mean_diff`` and ``median_diff`` of ``a - b``.
-    """
-
-    statistic: float
-    pvalue: float
-    n: int
-    n_nonzero: int
-    mean_diff: float
-    median_diff: float
-
-    def significant(self, alpha: float = 0.05) -> bool:
-        """Whether ``pvalue < alpha``."""
-        return bool(self.pvalue < alpha)
-
-
-def paired_wilcoxon(a, b) -> PairedTest:
-    """Wilcoxon signed-rank test of ``a`` against ``b``, paired by position (same tasks).
-
-    Pairs with a NaN (e.g. no time to goal) or an infinity on either side are dropped.  Ties
-    (zero differences) are dropped as Wilcoxon's original test does; when nothing is left the
-    p-value is 1.0 (no evidence).
-    """
-    from scipy import stats
-
-    a = numeric_array("a", a).astype(np.float64)
-    b = numeric_array("b", b).astype(np.float64)
-    check_layout("a", a.shape, ndim=1)
-    check_layout("b", b.shape, ndim=1)
-    if a.shape != b.shape:
-        raise ValueError(f"a and b must pair up (same shape), got {a.shape} and {b.shape}")
-    ok = np.isfinite(a) & np.isfinite(b)
-    d = a[ok] - b[ok]
-    if d.size == 0:
-        raise ValueError("a and b have no finite pair")
-    nonzero = int(np.count_nonzero(d))
-    if nonzero == 0:
-        return PairedTest(0.0, 1.0, int(d.size), 0, 0.0, 0.0)
-    res = stats.wilcoxon(d, zero_method="wilcox", alternative="two-sided")
-    return PairedTest(float(res.statistic), float(res.pvalue), int(d.size), nonzero,
-                      float(d.mean()), float(np.median(d)))
 
 
 def approach_probe(controller, ped_rel, *, ped_speed: float = 1.0, robot_vel=(0.6, 0.0),

@@ -12,11 +12,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
 from scipy import stats
 
-from lfdbook._validation import as_array, check_positive_int
+from lfdbook._validation import as_array, check_layout, check_positive_int, numeric_array
 
-__all__ = ["TwoProportionZTest", "WelchTTest", "two_proportion_z_test", "welch_t_test"]
+__all__ = ["PairedTest", "TwoProportionZTest", "WelchTTest", "paired_wilcoxon",
+           "two_proportion_z_test", "welch_t_test"]
 
 
 @dataclass(frozen=True)
@@ -146,3 +148,48 @@ def two_proportion_z_test(successes_a, n_a, successes_b, n_b) -> TwoProportionZT
         pvalue = float(2.0 * stats.norm.sf(abs(z)))
     return TwoProportionZTest(z=z, pvalue=pvalue, p_a=p_a, p_b=p_b, difference=p_a - p_b,
                               pooled=pooled)
+
+
+@dataclass(frozen=True)
+class PairedTest:
+    """A two-sided Wilcoxon signed-rank test of paired per-task values (:func:`paired_wilcoxon`).
+
+    ``statistic`` and ``pvalue`` (1.0 when every pair is tied), ``n`` pairs, ``n_nonzero``
+    untied pairs, ``mean_diff`` and ``median_diff`` of ``a - b``.
+    """
+
+    statistic: float
+    pvalue: float
+    n: int
+    n_nonzero: int
+    mean_diff: float
+    median_diff: float
+
+    def significant(self, alpha: float = 0.05) -> bool:
+        """Whether ``pvalue < alpha``."""
+        return bool(self.pvalue < alpha)
+
+
+def paired_wilcoxon(a, b) -> PairedTest:
+    """Wilcoxon signed-rank test of ``a`` against ``b``, paired by position (same tasks).
+
+    Pairs with a NaN (e.g. no time to goal) or an infinity on either side are dropped.  Ties
+    (zero differences) are dropped as Wilcoxon's original test does; when nothing is left the
+    p-value is 1.0 (no evidence).
+    """
+    a = numeric_array("a", a).astype(np.float64)
+    b = numeric_array("b", b).astype(np.float64)
+    check_layout("a", a.shape, ndim=1)
+    check_layout("b", b.shape, ndim=1)
+    if a.shape != b.shape:
+        raise ValueError(f"a and b must pair up (same shape), got {a.shape} and {b.shape}")
+    ok = np.isfinite(a) & np.isfinite(b)
+    d = a[ok] - b[ok]
+    if d.size == 0:
+        raise ValueError("a and b have no finite pair")
+    nonzero = int(np.count_nonzero(d))
+    if nonzero == 0:
+        return PairedTest(0.0, 1.0, int(d.size), 0, 0.0, 0.0)
+    res = stats.wilcoxon(d, zero_method="wilcox", alternative="two-sided")
+    return PairedTest(float(res.statistic), float(res.pvalue), int(d.size), nonzero,
+                      float(d.mean()), float(np.median(d)))
