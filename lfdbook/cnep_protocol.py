@@ -182,15 +182,28 @@ def make_tests(name: str, n_tests: int = N_TESTS, seed: int | None = None, *,
     train, val = cnep_dataset(name)
     if split == "val":
         train = val
-    means = spec.mode_means(train.t)
+    return draw_close_mode_tests(train, spec.mode_means(train.t), n_tests, rng=rng,
+                                 what=repr(name))
+
+
+def draw_close_mode_tests(demos: Demonstrations, means: np.ndarray, n_tests: int, *,
+                          rng: np.random.Generator, what: str = "the set") -> list[ViaPointTest]:
+    """``n_tests`` via-point tests on labelled ``demos`` whose mode means are ``means``.
+
+    Each test picks a pair of modes that come closer than :data:`CLOSE_THRESHOLD`
+    (:func:`close_mode_pairs`), then a demonstration of that pair and a step where the two
+    modes are that close, and conditions on that step and on the end point; a one-mode set
+    draws its tests on its only mode. The draws use ``rng`` in this order, so the saved tests
+    of :func:`make_tests` are reproduced exactly.
+    """
     if len(means) == 1:
-        return via_point_tests(train, np.concatenate([means, means]), n_tests, rng=rng,
+        return via_point_tests(demos, np.concatenate([means, means]), n_tests, rng=rng,
                                threshold=CLOSE_THRESHOLD)
-    pairs = close_mode_pairs(means, train.t)
+    pairs = close_mode_pairs(means, demos.t)
     if not pairs:
-        raise ValueError(f"no two modes of {name!r} come closer than {CLOSE_THRESHOLD}")
-    members = [np.flatnonzero(np.isin(train.labels, pair)) for pair in pairs]
-    subsets = [train.subset(m) for m in members]
+        raise ValueError(f"no two modes of {what} come closer than {CLOSE_THRESHOLD}")
+    members = [np.flatnonzero(np.isin(demos.labels, pair)) for pair in pairs]
+    subsets = [demos.subset(m) for m in members]
     tests = []
     for _ in range(n_tests):
         j = int(rng.integers(len(pairs))) if len(pairs) > 1 else 0

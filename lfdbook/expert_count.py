@@ -51,9 +51,9 @@ import torch
 from lfdbook import cnep_protocol, synthetic
 from lfdbook.checks import check_positive_float, check_positive_int
 from lfdbook.cnep import CNEP, LossWeights
-from lfdbook.cnep_protocol import CLOSE_THRESHOLD, VAL_FRACTION, CNEPDataset
+from lfdbook.cnep_protocol import VAL_FRACTION, CNEPDataset
 from lfdbook.demos import Demonstrations
-from lfdbook.protocols import ViaPointTest, nearest_demo, via_point_tests
+from lfdbook.protocols import ViaPointTest, nearest_demo
 from lfdbook.seeding import check_seed
 
 #: The mode counts of the study.
@@ -118,33 +118,15 @@ def heldout_demos(n_modes: int, n_per_mode: int = HELDOUT_PER_MODE) -> Demonstra
 
 def pair_tests(demos: Demonstrations, mode_means, n_tests: int, *,
                rng: np.random.Generator) -> list[ViaPointTest]:
-    """Via-point tests drawn as :func:`lfdbook.cnep_protocol.make_tests` draws them.
-
-    Each test picks a pair of modes that come close, then a demonstration of that pair and a
-    step where the two modes are within :data:`lfdbook.cnep_protocol.CLOSE_THRESHOLD`; the test
-    conditions on that step and on the end point.
-    """
+    """Via-point tests drawn as :func:`lfdbook.cnep_protocol.make_tests` draws them
+    (:func:`lfdbook.cnep_protocol.draw_close_mode_tests`), after checking the inputs."""
     if not isinstance(demos, Demonstrations) or demos.labels is None:
         raise TypeError("demos must be labelled lfdbook.demos.Demonstrations")
     n_tests = check_positive_int("n_tests", n_tests)
     if not isinstance(rng, np.random.Generator):
         raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
-    means = np.asarray(mode_means, float)
-    if len(means) == 1:
-        return via_point_tests(demos, np.concatenate([means, means]), n_tests, rng=rng,
-                               threshold=CLOSE_THRESHOLD)
-    pairs = cnep_protocol.close_mode_pairs(means, demos.t)
-    if not pairs:
-        raise ValueError(f"no two modes come closer than {CLOSE_THRESHOLD}")
-    members = [np.flatnonzero(np.isin(demos.labels, pair)) for pair in pairs]
-    subsets = [demos.subset(m) for m in members]
-    tests = []
-    for _ in range(n_tests):
-        j = int(rng.integers(len(pairs))) if len(pairs) > 1 else 0
-        (test,) = via_point_tests(subsets[j], means[list(pairs[j])], 1, rng=rng,
-                                  threshold=CLOSE_THRESHOLD)
-        tests.append(ViaPointTest(int(members[j][test.demo]), test.obs_t, test.obs_y))
-    return tests
+    return cnep_protocol.draw_close_mode_tests(demos, np.asarray(mode_means, float), n_tests,
+                                               rng=rng)
 
 
 def mode_tests(n_modes: int, split: str = "train") -> list[ViaPointTest]:
