@@ -33,12 +33,13 @@ export TQDM_MININTERVAL ?= 5
 help:
 	@sed -n '2,10p' Makefile | sed 's/^# \{0,1\}//'
 
-$(STAMP): environment.lock pyproject.toml
+$(STAMP): environment.lock environment.nodeps.lock pyproject.toml
 	@echo "[make] setting up $(VENV) from environment.lock"
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --disable-pip-version-check -r environment.lock
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps -r environment.nodeps.lock
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
-	$(PY) -m pip check
+	scripts/pip-check $(PY)
 	@touch $(STAMP)
 
 setup: $(STAMP) $(MATHJAX)

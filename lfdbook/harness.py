@@ -145,9 +145,10 @@ def fingerprint(source: Path, profile: str) -> str:
     for path in sorted(PACKAGE_DIR.rglob("*.py")):
         h.update(str(path.relative_to(PACKAGE_DIR)).encode())
         h.update(path.read_bytes())
-    lock = REPO_ROOT / "environment.lock"
-    if lock.exists():
-        h.update(lock.read_bytes())
+    for name in ("environment.lock", "environment.nodeps.lock"):
+        lock = REPO_ROOT / name
+        if lock.exists():
+            h.update(lock.read_bytes())
     return h.hexdigest()
 
 
