@@ -30,6 +30,7 @@ parts:
         sections:
           - file: executed/04a_cnep_from_scratch
           - file: executed/04b_cnep_benchmarks
+          - file: executed/04c_baxter_obstacle
   - caption: Periodic skills
     chapters:
       - file: chapters/05_pemp
