@@ -108,6 +108,17 @@ def base_spec(*, table: bool = True):
     return spec
 
 
+def _check_gripper(gripper) -> float:
+    try:
+        g = float(gripper)
+    except (TypeError, ValueError):
+        raise TypeError(f"gripper must be a number in [0, 1], got {gripper!r}") from None
+    if not np.isfinite(g):
+        raise ValueError(f"gripper must be a finite number in [0, 1], got {gripper}")
+    # a learned gripper command may overshoot a little: the fingers stop at their travel limits
+    return min(max(g, 0.0), 1.0)
+
+
 @dataclass
 class IKResult:
     """Joint vectors found by :meth:`Baxter.ik_path` and how far each missed its target."""
@@ -130,18 +141,23 @@ def _as_poses(name: str, x, n_dims: int) -> np.ndarray:
     return a
 
 
-def quat_normalise(quat) -> np.ndarray:
-    """Unit quaternions ``(…, 4)`` with a non-negative dot product along a path (no sign flips)."""
+def quat_normalise(quat, name: str = "quat") -> np.ndarray:
+    """Unit quaternions ``(4,)`` or ``(T, 4)``; along a path each row takes the sign that gives
+    a non-negative dot product with the row before (no sign flips; the first row is kept)."""
     q = np.asarray(quat, dtype=float)
+    if q.ndim not in (1, 2) or q.shape[-1] != 4:
+        raise ValueError(f"{name} must have shape (4,) or (T, 4), got {q.shape}")
+    if not np.isfinite(q).all():
+        raise ValueError(f"{name} contains NaN or inf")
     norm = np.linalg.norm(q, axis=-1, keepdims=True)
     if (norm < 1e-9).any():
-        raise ValueError("quat has a zero-length row")
+        raise ValueError(f"{name} has a zero-length quaternion")
     q = q / norm
-    if q.ndim == 2:
-        q = q.copy()
-        for t in range(1, len(q)):
-            if q[t] @ q[t - 1] < 0:
-                q[t] = -q[t]
+    if q.ndim == 2 and len(q) > 1:
+        # flip[t] = -1 where row t points away from row t-1; the running product of the flips
+        # gives each row the sign that keeps the whole path continuous
+        flip = np.where(np.sum(q[1:] * q[:-1], axis=1) < 0, -1.0, 1.0)
+        q = q * np.concatenate([[1.0], np.cumprod(flip)])[:, None]
     return q
 
 
@@ -187,11 +203,12 @@ class Baxter:
     # ----------------------------------------------------------------- configuration
     def qpos(self, q=None, gripper: float = 1.0) -> np.ndarray:
         """A full ``qpos`` with right-arm joints ``q`` (default :data:`Q_READY`), the left arm
-        parked and the gripper open (``gripper = 1``) or closed (``0``)."""
+        parked and the gripper open (``gripper = 1``) or closed (``0``); a command outside
+        [0, 1] stops at the fingers' travel limits, NaN is refused."""
         full = self.model.qpos0.copy()
         full[self.arm_qpos] = Q_READY if q is None else self._check_q("q", q)[0]
         full[self.left_qpos] = LEFT_PARK
-        g = float(np.clip(gripper, 0.0, 1.0))
+        g = _check_gripper(gripper)
         left = FINGER_CLOSED + g * (FINGER_OPEN - FINGER_CLOSED)
         full[self.finger_qpos] = [left, -left]
         return full
@@ -199,8 +216,14 @@ class Baxter:
     def qpos_path(self, q, gripper=None) -> np.ndarray:
         """``(T, nq)`` full joint positions for a right-arm path ``q`` ``(T, 7)``."""
         q = self._check_q("q", q)
-        g = np.ones(len(q)) if gripper is None else np.broadcast_to(
-            np.asarray(gripper, float), (len(q),))
+        if gripper is None:
+            g = np.ones(len(q))
+        else:
+            g = np.asarray(gripper, float)
+            if g.ndim > 1 or (g.ndim == 1 and len(g) != len(q)):
+                raise ValueError(f"gripper must be a number or have shape ({len(q)},), "
+                                 f"got {g.shape}")
+            g = np.broadcast_to(g, (len(q),))
         out = np.empty((len(q), self.model.nq))
         for t in range(len(q)):
             out[t] = self.qpos(q[t], g[t])
@@ -244,10 +267,12 @@ class Baxter:
                         [mink.DofFreezingTask(self.model, dof_indices=frozen)])
         return self._ik
 
-    def ik(self, pose, q0=None, *, iters: int = 200, tol_pos: float = 1e-4,
+    def ik(self, pose, q0=None, *, iters: int = 300, tol_pos: float = 1e-4,
            tol_rot: float = 1e-3) -> tuple[np.ndarray, float, float]:
-        """Joints reaching the 7-D ``pose`` from seed ``q0``; returns ``(q, pos_err, rot_err)``."""
-        r = self.ik_path(pose, q0, iters=iters, tol_pos=tol_pos, tol_rot=tol_rot)
+        """Joints reaching the 7-D ``pose`` from seed ``q0`` within ``iters`` differential-IK
+        steps; returns ``(q, pos_err, rot_err)``."""
+        r = self.ik_path(pose, q0, iters=iters, first_iters=iters, tol_pos=tol_pos,
+                         tol_rot=tol_rot)
         return r.q[0], float(r.position_error[0]), float(r.orientation_error[0])
 
     def ik_path(self, poses, q0=None, *, iters: int = 60, tol_pos: float = 1e-4,
@@ -261,10 +286,15 @@ class Baxter:
         pose shows up as a large error in the result rather than an exception.
         """
         poses = _as_poses("poses", poses, 7)
-        iters = int(iters)
-        if iters < 1:
-            raise ValueError(f"iters must be >= 1, got {iters}")
-        quats = quat_normalise(poses[:, 3:])
+        for name, value in (("iters", iters), ("first_iters", first_iters)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+                raise TypeError(f"{name} must be an int, got {type(value).__name__}")
+            if value < 1:
+                raise ValueError(f"{name} must be >= 1, got {value}")
+        for name, value in (("tol_pos", tol_pos), ("tol_rot", tol_rot)):
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {value}")
+        quats = quat_normalise(poses[:, 3:], "poses[:, 3:]")
         mink, cfg, task, posture, limits, constraints = self._ik_parts()
         q = Q_READY if q0 is None else self._check_q("q0", q0)[0]
         full = self.qpos(q)
@@ -296,6 +326,9 @@ class Baxter:
     # ----------------------------------------------------------------- contacts
     def geom_ids(self, names) -> np.ndarray:
         """Geom ids for geom names (a clear error on an unknown name)."""
+        if isinstance(names, str):
+            raise TypeError(f"obstacles must be a list of geom names, got the string {names!r} "
+                            f"(write [{names!r}])")
         ids = []
         for n in names:
             try:
@@ -337,7 +370,16 @@ class Baxter:
         import mujoco
 
         d = self.data
-        d.qpos[:] = self.qpos() if qpos is None else np.asarray(qpos, float)
+        if qpos is None:
+            full = self.qpos()
+        else:
+            full = np.asarray(qpos, float)
+            if full.shape != (self.model.nq,):
+                raise ValueError(f"qpos must have shape ({self.model.nq},) (a full joint "
+                                 f"vector, see Baxter.qpos), got {full.shape}")
+            if not np.isfinite(full).all():
+                raise ValueError("qpos contains NaN or inf")
+        d.qpos[:] = full
         mujoco.mj_forward(self.model, d)
         option = mujoco.MjvOption()
         for g in hide_groups:

@@ -96,6 +96,30 @@ def test_contacts_come_from_mujoco_collision_detection():
     assert robot.collisions(np.stack([inside, away]), ["probe"]).tolist() == [True, False]
 
 
+def test_type_errors_name_the_argument(robot):
+    with pytest.raises(TypeError, match="list of geom names"):
+        robot.contacts(np.zeros((2, 7)), "table")
+    with pytest.raises(TypeError, match="iters must be an int"):
+        robot.ik_path(np.r_[0.6, -0.4, 0.0, baxter.QUAT_DOWN], iters=2.5)
+    with pytest.raises(TypeError, match="gripper must be a number"):
+        robot.qpos(baxter.Q_READY, gripper="open")
+
+
+def test_ik_iters_limit_a_single_solve(robot):
+    target = np.r_[0.65, -0.45, ABOVE, baxter.QUAT_DOWN]
+    _, one_step, _ = robot.ik(target, iters=1, tol_pos=0.0, tol_rot=0.0)
+    _, converged, _ = robot.ik(target)
+    assert one_step > 10 * converged
+
+
+def test_quaternion_path_has_no_sign_flips():
+    q = np.array([[1.0, 0, 0, 0], [-1.0, 0, 0, 0], [0.9, 0.1, 0, 0], [-0.8, -0.2, 0, 0]])
+    out = baxter.quat_normalise(q)
+    assert np.all(np.sum(out[1:] * out[:-1], axis=1) > 0)
+    np.testing.assert_allclose(np.linalg.norm(out, axis=1), 1.0)
+    assert out[0, 0] == 1.0
+
+
 def test_render_gives_an_rgb_image(robot):
     img = robot.render(width=64, height=48)
     assert img.shape == (48, 64, 3) and img.dtype == np.uint8
@@ -110,6 +134,11 @@ def test_render_gives_an_rgb_image(robot):
     (lambda r: r.ik_path(np.zeros((3, 7))), "zero-length"),
     (lambda r: r.ik_path(np.r_[0.6, -0.4, 0.0, baxter.QUAT_DOWN], iters=0), "iters"),
     (lambda r: r.contacts(np.zeros((2, 7)), ["no_such_geom"]), "no geom named"),
+    (lambda r: r.qpos(baxter.Q_READY, gripper=float("nan")), "gripper must be a finite"),
+    (lambda r: r.qpos_path(np.zeros((3, 7)), gripper=[1.0, 0.0]), "gripper must be a number"),
+    (lambda r: r.ik_path(np.r_[0.6, -0.4, 0.0, baxter.QUAT_DOWN], tol_pos=-1.0), "tol_pos"),
+    (lambda r: r.ik_path(np.r_[0.6, -0.4, 0.0, np.nan, 0, 0, 1]), "NaN"),
+    (lambda r: r.render(np.zeros(3)), "qpos must have shape"),
 ])
 def test_bad_input_is_refused(robot, call, match):
     with pytest.raises(ValueError, match=match):
