@@ -31,6 +31,7 @@ parts:
           - file: executed/04a_cnep_from_scratch
           - file: executed/04b_cnep_benchmarks
           - file: executed/04c_baxter_obstacle
+          - file: executed/04d_baxter_pick_place
   - caption: Periodic skills
     chapters:
       - file: chapters/05_pemp

@@ -1,0 +1,1004 @@
+"""Pick-and-place with camera features and online expert switching on a simulated Baxter.
+
+Thesis Section 4.4.5.2 (Figures 4.13-4.16): Baxter picks a wine glass from the table and puts it
+on a dish rack.  A glass can be grasped at the **rim** (then it is hung, right side up, on the
+side of the rack: *Hang #1*, *Hang #2*) or at the **stem** (then it is turned upside down and put
+on top: *Put #1*, *Put #2*).  Which behaviour was taught depends on which places are occupied
+(four scenarios, :data:`SCENARIOS`).  A CNEP with four experts is trained on 40 demonstrations of
+``SM(t) = [camera features(t), end-effector pose(t), gripper(t)]`` and then runs as an online
+controller: at every step it is conditioned on the current observation only, so when the scene
+changes the gate can hand the task to another expert.
+
+What this module holds (the notebook ``04d_baxter_pick_place`` walks through it):
+
+- the scene (:func:`scene_spec`, :func:`scene`): :mod:`lfdbook.baxter`'s robot and table, a
+  glass made of three cylinders on a free joint, a rack with two hooks, three "occupier" glasses
+  that sit on a place or are parked out of view, and a fixed top camera;
+- pose algebra on 7-D poses ``[x, y, z, qw, qx, qy, qz]`` (:func:`pose_mul`, :func:`pose_inv`);
+- the kinematic grasp (:class:`GlassSim`): when the gripper closes within a tolerance of the rim
+  or the stem, the glass follows the gripper rigidly; when it opens the glass stays;
+  :func:`placement` judges where it ended;
+- scripted demonstrations (:func:`demonstrate`, :func:`demonstrations`) executed through IK;
+- camera features (:class:`PCAFeatures`): PCA of rendered top-camera images, the stand-in for
+  the thesis' MobileNet-v2 features;
+- the CNEP training (:func:`train_cnep`, :data:`RECIPE`), the expert-to-scenario map
+  (:func:`expert_map`) and the online controller (:func:`run_online`) with scene changes during
+  a run (:func:`random_switch_schedule`, :func:`switch_latencies`).
+
+Everything is kinematic: the arm follows its IK solutions exactly and nothing is simulated
+with ``mj_step``.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from lfdbook import baxter
+from lfdbook.baxter import QUAT_DOWN, TABLE_TOP
+
+# ----------------------------------------------------------------------------- geometry
+#: The glass (its body frame is the centre of the foot's underside, z along the stem).
+FOOT_R, FOOT_H = 0.035, 0.008
+STEM_R, STEM_H = 0.006, 0.07
+BOWL_R, BOWL_H = 0.04, 0.08
+GLASS_H = FOOT_H + STEM_H + BOWL_H  # the rim's height above the foot
+#: Nominal glass position on the table (x, y) and the half-width of its random offsets.
+GLASS_XY = (0.62, -0.72)
+GLASS_JITTER = 0.035
+#: The rack: a box on the table; hooks stick out of its face towards the robot (-x).
+RACK_CENTRE = (0.80, -0.30)
+RACK_HALF = (0.05, 0.16)
+RACK_TOP = TABLE_TOP + 0.24
+RACK_FACE_X = RACK_CENTRE[0] - RACK_HALF[0]
+HOOK_Z = RACK_TOP - 0.02
+PLACE_Y = {"1": -0.40, "2": -0.20}
+#: A glass upside down (180 degrees about x).
+QUAT_FLIP = np.array([0.0, 1.0, 0.0, 0.0])
+QUAT_UP = np.array([1.0, 0.0, 0.0, 0.0])
+
+PLACES = ("Hang #1", "Hang #2", "Put #1", "Put #2")
+N_OCCUPIERS = 3
+#: Where a parked occupier waits: inside the (opaque) table, out of every view.
+PARK_XY = ((0.55, -0.9), (0.65, -0.9), (0.75, -0.9))
+PARK_Z = TABLE_TOP - 0.4
+
+
+def place_pose(place: str) -> np.ndarray:
+    """The glass's 7-D pose when it sits on ``place`` (right side up on a hook, upside down on
+    top of the rack)."""
+    if place not in PLACES:
+        raise ValueError(f"place must be one of {PLACES}, got {place!r}")
+    kind, num = place.split(" #")
+    y = PLACE_Y[num]
+    if kind == "Hang":
+        # the rim's far side rests on the hook: the bowl hangs in front of the rack's face
+        x = RACK_FACE_X - BOWL_R - 0.004
+        z = HOOK_Z - 0.004 - GLASS_H + 0.01
+        return np.r_[x, y, z, QUAT_UP]
+    return np.r_[RACK_CENTRE[0], y, RACK_TOP + GLASS_H, QUAT_FLIP]
+
+
+def place_kind(place: str) -> str:
+    """``"hang"`` or ``"put"``."""
+    if place not in PLACES:
+        raise ValueError(f"place must be one of {PLACES}, got {place!r}")
+    return "hang" if place.startswith("Hang") else "put"
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Which places are occupied, and what the demonstrator does then."""
+
+    name: str
+    occupied: tuple[str, ...]
+    grasp: str  # "rim" or "stem"
+    place: str
+
+
+#: The four taught scenarios (the first three as in the thesis; the fourth is ours).
+SCENARIOS = (
+    Scenario("rack empty", (), "rim", "Hang #1"),
+    Scenario("Hang #1 occupied", ("Hang #1",), "stem", "Put #1"),
+    Scenario("Hang #1 + Put #1 occupied", ("Hang #1", "Put #1"), "rim", "Hang #2"),
+    Scenario("Hang #1, #2 + Put #1 occupied", ("Hang #1", "Hang #2", "Put #1"), "stem", "Put #2"),
+)
+
+
+def check_scenario(scenario) -> int:
+    """A scenario index 0..3 (an int, not a bool)."""
+    if isinstance(scenario, bool) or not isinstance(scenario, int | np.integer):
+        raise TypeError(f"scenario must be an integer 0..3, got {scenario!r}")
+    if not 0 <= int(scenario) < len(SCENARIOS):
+        raise ValueError(f"scenario must lie in 0..{len(SCENARIOS) - 1}, got {scenario}")
+    return int(scenario)
+
+
+# ----------------------------------------------------------------------------- pose algebra
+def quat_mul(a, b) -> np.ndarray:
+    """Hamilton product of ``w, x, y, z`` quaternions (broadcast over leading axes)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    aw, ax, ay, az = np.moveaxis(a, -1, 0)
+    bw, bx, by, bz = np.moveaxis(b, -1, 0)
+    return np.stack([aw * bw - ax * bx - ay * by - az * bz,
+                     aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw], axis=-1)
+
+
+def quat_conj(q) -> np.ndarray:
+    q = np.asarray(q, float)
+    return q * np.array([1.0, -1.0, -1.0, -1.0])
+
+
+def quat_rotate(q, v) -> np.ndarray:
+    """Rotate vectors ``v`` (..., 3) by unit quaternions ``q`` (..., 4)."""
+    v = np.asarray(v, float)
+    qv = np.concatenate([np.zeros(v.shape[:-1] + (1,)), v], axis=-1)
+    return quat_mul(quat_mul(q, qv), quat_conj(q))[..., 1:]
+
+
+def axis_angle_quat(axis, angle: float) -> np.ndarray:
+    axis = np.asarray(axis, float) / np.linalg.norm(axis)
+    return np.r_[np.cos(angle / 2), np.sin(angle / 2) * axis]
+
+
+def pose_mul(a, b) -> np.ndarray:
+    """Compose 7-D poses: ``a * b`` (``b`` expressed in ``a``'s frame)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    pos = a[..., :3] + quat_rotate(a[..., 3:], b[..., :3])
+    return np.concatenate([pos, quat_mul(a[..., 3:], b[..., 3:])], axis=-1)
+
+
+def pose_inv(a) -> np.ndarray:
+    a = np.asarray(a, float)
+    qi = quat_conj(a[..., 3:])
+    return np.concatenate([-quat_rotate(qi, a[..., :3]), qi], axis=-1)
+
+
+def slerp(q0, q1, s) -> np.ndarray:
+    """Spherical interpolation from ``q0`` to ``q1`` at fractions ``s`` (shortest way)."""
+    q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
+    if q0 @ q1 < 0:
+        q1 = -q1
+    dot = float(np.clip(q0 @ q1, -1.0, 1.0))
+    s = np.asarray(s, float)[..., None]
+    if dot > 0.9995:
+        out = q0 + s * (q1 - q0)
+    else:
+        th = np.arccos(dot)
+        out = (np.sin((1 - s) * th) * q0 + np.sin(s * th) * q1) / np.sin(th)
+    return out / np.linalg.norm(out, axis=-1, keepdims=True)
+
+
+#: The gripper pointing along world +x (horizontal), from the straight-down gripper.
+QUAT_SIDE = quat_mul(axis_angle_quat([0, 1, 0], -np.pi / 2), QUAT_DOWN)
+#: Grip-site pose in the glass frame for each grasp (rim: from above at the near side of the
+#: rim, fingers across the wall; stem: from the side, fingers around the stem).
+GRASPS = {
+    "rim": np.r_[-BOWL_R, 0.0, GLASS_H - 0.012,
+                 quat_mul(QUAT_DOWN, axis_angle_quat([0, 0, 1], np.pi / 2))],
+    "stem": np.r_[0.0, 0.0, FOOT_H + 0.5 * STEM_H, QUAT_SIDE],
+}
+#: Approach direction in the gripper frame (the tool's z axis): back off along -z.
+APPROACH = 0.09
+
+
+# ----------------------------------------------------------------------------- the scene
+CAMERA = "top"
+#: Camera image size for the features (small: the features only need the layout).
+IMAGE_W, IMAGE_H = 96, 72
+#: Geom groups hidden in the camera image: the robot's collision primitives (0) and meshes (1).
+#: The arm's pose is already in SM(t); hiding it keeps the arm from covering the rack and makes
+#: the image describe the scene (glass, rack, occupiers) only.
+CAMERA_HIDE = (0, 1)
+GLASS_RGBA = (0.2, 0.45, 0.95, 1.0)
+OCCUPIER_RGBA = (0.95, 0.55, 0.1, 1.0)
+
+
+def _add_glass(world, name: str, pos, rgba):
+    import mujoco
+
+    body = world.add_body(name=name, pos=list(pos))
+    body.add_freejoint(name=name + "_free")
+    cyl = mujoco.mjtGeom.mjGEOM_CYLINDER
+    for part, r, z0, h in (("foot", FOOT_R, 0.0, FOOT_H), ("stem", STEM_R, FOOT_H, STEM_H),
+                           ("bowl", BOWL_R, FOOT_H + STEM_H, BOWL_H)):
+        body.add_geom(name=f"{name}_{part}", type=cyl, size=[r, h / 2, 0],
+                      pos=[0, 0, z0 + h / 2], rgba=list(rgba), contype=0, conaffinity=0,
+                      group=2, mass=0.05)
+    return body
+
+
+def scene_spec():
+    """``MjSpec``: Baxter and the table (:func:`lfdbook.baxter.base_spec`), the glass, the rack
+    with its hooks, :data:`N_OCCUPIERS` occupier glasses and the top camera."""
+    import mujoco
+
+    spec = baxter.base_spec()
+    world = spec.worldbody
+    box, cyl = mujoco.mjtGeom.mjGEOM_BOX, mujoco.mjtGeom.mjGEOM_CYLINDER
+    h = (RACK_TOP - TABLE_TOP) / 2
+    world.add_geom(name="rack", type=box, size=[RACK_HALF[0], RACK_HALF[1], h],
+                   pos=[RACK_CENTRE[0], RACK_CENTRE[1], TABLE_TOP + h],
+                   rgba=[0.35, 0.38, 0.42, 1], contype=1, conaffinity=1, group=2)
+    for num, y in PLACE_Y.items():
+        world.add_geom(name=f"hook{num}", type=cyl, size=[0.006, 0.025, 0],
+                       pos=[RACK_FACE_X - 0.025, y, HOOK_Z],
+                       quat=list(axis_angle_quat([0, 1, 0], np.pi / 2)),
+                       rgba=[0.2, 0.2, 0.22, 1], contype=1, conaffinity=1, group=2)
+        # a marker on top for each put place
+        world.add_geom(name=f"put{num}_mark", type=cyl, size=[BOWL_R + 0.005, 0.001, 0],
+                       pos=[RACK_CENTRE[0], y, RACK_TOP + 0.001], rgba=[0.8, 0.8, 0.8, 1],
+                       contype=0, conaffinity=0, group=2)
+    _add_glass(world, "glass", [GLASS_XY[0], GLASS_XY[1], TABLE_TOP], GLASS_RGBA)
+    for i in range(N_OCCUPIERS):
+        _add_glass(world, f"occupier{i}", [PARK_XY[i][0], PARK_XY[i][1], PARK_Z],
+                   OCCUPIER_RGBA)
+    world.add_camera(name=CAMERA, pos=[0.72, -0.47, 1.25], quat=[0, 0, 0, 1], fovy=42.0)
+    return spec
+
+
+class PickPlaceScene:
+    """The compiled scene: a :class:`lfdbook.baxter.Baxter` plus the glasses' qpos slots and a
+    persistent offscreen renderer for the top camera."""
+
+    def __init__(self):
+        self.b = baxter.Baxter(scene_spec())
+        m = self.b.model
+        self.glass_adr = int(m.joint("glass_free").qposadr[0])
+        self.occ_adr = [int(m.joint(f"occupier{i}_free").qposadr[0]) for i in range(N_OCCUPIERS)]
+        self._renderer = None
+        self._option = None
+
+    # -- configuration -------------------------------------------------------------------
+    def occupier_poses(self, occupied) -> np.ndarray:
+        """``(N_OCCUPIERS, 7)`` occupier poses: on the ``occupied`` places in order, the rest
+        parked."""
+        occupied = tuple(occupied)
+        for p in occupied:
+            place_kind(p)
+        if len(occupied) > N_OCCUPIERS or len(set(occupied)) != len(occupied):
+            raise ValueError(f"occupied must list at most {N_OCCUPIERS} distinct places, "
+                             f"got {occupied}")
+        out = np.empty((N_OCCUPIERS, 7))
+        for i in range(N_OCCUPIERS):
+            out[i] = (place_pose(occupied[i]) if i < len(occupied)
+                      else np.r_[PARK_XY[i][0], PARK_XY[i][1], PARK_Z, QUAT_UP])
+        return out
+
+    def full_qpos(self, q, gripper, glass_pose, occupied) -> np.ndarray:
+        """``(T, nq)`` qpos for arm path ``q``, gripper, glass poses ``(T, 7)`` and the occupied
+        places (one tuple for all frames, or one per frame)."""
+        q = np.atleast_2d(np.asarray(q, float))
+        glass_pose = np.atleast_2d(np.asarray(glass_pose, float))
+        out = self.b.qpos_path(q, gripper)
+        out[:, self.glass_adr:self.glass_adr + 7] = glass_pose
+        per_frame = len(occupied) == len(q) and all(isinstance(o, tuple | list)
+                                                    for o in occupied)
+        cache = {}
+        for t in range(len(q)):
+            occ = tuple(occupied[t]) if per_frame else tuple(occupied)
+            if occ not in cache:
+                cache[occ] = self.occupier_poses(occ)
+            for i, adr in enumerate(self.occ_adr):
+                out[t, adr:adr + 7] = cache[occ][i]
+        return out
+
+    # -- camera --------------------------------------------------------------------------
+    def render(self, qpos, width: int = IMAGE_W, height: int = IMAGE_H,
+               hide_groups=CAMERA_HIDE) -> np.ndarray:
+        """Top-camera images ``(T, H, W, 3)`` uint8 for qpos ``(T, nq)`` (or one ``(nq,)``)."""
+        import mujoco
+
+        qpos = np.asarray(qpos, float)
+        single = qpos.ndim == 1
+        qpos = np.atleast_2d(qpos)
+        m, d = self.b.model, self.b.data
+        key = (width, height, tuple(hide_groups))
+        if self._renderer is None or self._renderer[0] != key:
+            if self._renderer is not None:
+                self._renderer[1].close()
+            option = mujoco.MjvOption()
+            for g in hide_groups:
+                option.geomgroup[int(g)] = 0
+            option.sitegroup[:] = 0  # the gripper's marker sites are not part of the scene
+            self._renderer = (key, mujoco.Renderer(m, height=height, width=width), option)
+        _, renderer, option = self._renderer
+        out = np.empty((len(qpos), height, width, 3), np.uint8)
+        for t in range(len(qpos)):
+            d.qpos[:] = qpos[t]
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_camlight(m, d)  # cameras and lights are placed here, not in kinematics
+            renderer.update_scene(d, camera=CAMERA, scene_option=option)
+            out[t] = renderer.render()
+        return out[0] if single else out
+
+
+@functools.lru_cache(maxsize=1)
+def scene() -> PickPlaceScene:
+    """The compiled scene, one per process (compiling takes about a second)."""
+    return PickPlaceScene()
+
+
+# ----------------------------------------------------------------------------- the grasp
+#: A closing gripper grasps when its grip site is this close to a grasp point (m, rad).
+GRASP_TOL_POS, GRASP_TOL_ROT = 0.02, np.deg2rad(25.0)
+#: A released glass is on a place when it is this close to the place's pose (m, rad between
+#: the glass axes: the glass is symmetric about its stem).
+PLACE_TOL_POS, PLACE_TOL_ROT = 0.03, np.deg2rad(20.0)
+
+
+def _check_pose(name: str, pose) -> np.ndarray:
+    p = np.asarray(pose, dtype=float)
+    if p.shape != (7,):
+        raise ValueError(f"{name} must be a 7-D pose [x, y, z, qw, qx, qy, qz], got shape "
+                         f"{p.shape}")
+    if not np.isfinite(p).all():
+        raise ValueError(f"{name} contains NaN or inf")
+    if abs(np.linalg.norm(p[3:]) - 1.0) > 1e-3:
+        raise ValueError(f"{name}'s quaternion must have unit length, got {np.linalg.norm(p[3:])}")
+    return p
+
+
+def grasp_point(glass_pose, grasp: str) -> np.ndarray:
+    """World pose the grip site must reach to take the glass at ``grasp`` (``"rim"``/``"stem"``)."""
+    if grasp not in GRASPS:
+        raise ValueError(f"grasp must be 'rim' or 'stem', got {grasp!r}")
+    return pose_mul(_check_pose("glass_pose", glass_pose), GRASPS[grasp])
+
+
+def which_grasp(glass_pose, grip_pose) -> str | None:
+    """The grasp (``"rim"``/``"stem"``) whose point the grip site is within tolerance of."""
+    grip_pose = _check_pose("grip_pose", grip_pose)
+    for g in GRASPS:
+        target = grasp_point(glass_pose, g)
+        if (np.linalg.norm(target[:3] - grip_pose[:3]) < GRASP_TOL_POS
+                and baxter.quat_angle(target[3:], grip_pose[3:]) < GRASP_TOL_ROT):
+            return g
+    return None
+
+
+class GlassSim:
+    """The kinematic grasp: the glass follows a closed gripper that took it, else stays put.
+
+    ``step(grip_pose, gripper)`` takes the grip site's pose and the gripper opening (1 open,
+    0 closed; below 0.5 counts as closed).  When the gripper closes within
+    (:data:`GRASP_TOL_POS`, :data:`GRASP_TOL_ROT`) of the rim or the stem, the glass's pose in
+    the gripper frame at that moment is kept and the glass moves with the gripper; when the
+    gripper opens the glass stays where it was released.
+    """
+
+    def __init__(self, glass_pose):
+        self.pose = _check_pose("glass_pose", glass_pose).copy()
+        self.offset = None
+        self.grasp: str | None = None
+        self.closed = False
+        self.events: list[tuple[str, str | None]] = []
+
+    def step(self, grip_pose, gripper: float) -> np.ndarray:
+        grip_pose = _check_pose("grip_pose", grip_pose)
+        if not np.isfinite(gripper):
+            raise ValueError(f"gripper must be a finite number, got {gripper}")
+        closed = float(gripper) < 0.5
+        if closed and not self.closed:
+            g = which_grasp(self.pose, grip_pose)
+            if g is not None:
+                self.offset = pose_mul(pose_inv(grip_pose), self.pose)
+                self.grasp = g
+            self.events.append(("close", g))
+        elif not closed and self.closed:
+            if self.offset is not None:
+                self.events.append(("release", None))
+            self.offset = None
+        self.closed = closed
+        if self.offset is not None:
+            self.pose = pose_mul(grip_pose, self.offset)
+        return self.pose.copy()
+
+    @property
+    def held(self) -> bool:
+        return self.offset is not None
+
+
+def glass_axis(pose) -> np.ndarray:
+    return quat_rotate(np.asarray(pose, float)[..., 3:], [0.0, 0.0, 1.0])
+
+
+def placement(glass_pose) -> str | None:
+    """The place whose pose the glass is within (:data:`PLACE_TOL_POS`, :data:`PLACE_TOL_ROT`)
+    of, or ``None``."""
+    glass_pose = _check_pose("glass_pose", glass_pose)
+    for p in PLACES:
+        target = place_pose(p)
+        ang = np.arccos(np.clip(glass_axis(glass_pose) @ glass_axis(target), -1.0, 1.0))
+        if np.linalg.norm(glass_pose[:3] - target[:3]) < PLACE_TOL_POS and ang < PLACE_TOL_ROT:
+            return p
+    return None
+
+
+def placement_success(glass_pose, released: bool, target: str, occupied) -> bool:
+    """The glass was let go on ``target`` and ``target`` was free."""
+    place_kind(target)
+    return bool(released) and placement(glass_pose) == target and target not in tuple(occupied)
+
+
+# ----------------------------------------------------------------------------- demonstrations
+#: Steps per demonstration and its duration (s).
+N_STEPS = 100
+DURATION = 10.0
+#: Where every run starts: the gripper pointing down above the table.
+HOME = np.r_[0.50, -0.55, 0.05, QUAT_DOWN]
+
+
+def _min_jerk(s):
+    s = np.clip(s, 0.0, 1.0)
+    return s**3 * (10 - 15 * s + 6 * s**2)
+
+
+def _offset_back(pose, d: float) -> np.ndarray:
+    """The pose moved by ``d`` metres back along the tool's approach axis (its -z)."""
+    return pose_mul(pose, np.r_[0.0, 0.0, -d, QUAT_UP])
+
+
+def keyframes(scenario: int, glass_pose, rng: np.random.Generator | None = None):
+    """Times, grip-site poses and gripper openings of a scripted demonstration's via points.
+
+    The demonstrator's variation (when ``rng`` is given): start position +-1.5 cm, via-point
+    timing +-0.015, approach distance +-1 cm, lift height +-2 cm, pre-place offsets +-1 cm.
+    """
+    sc = SCENARIOS[check_scenario(scenario)]
+    glass_pose = _check_pose("glass_pose", glass_pose)
+    u = (lambda a, n=None: rng.uniform(-a, a, n)) if rng is not None else (
+        lambda a, n=None: np.zeros(n) if n else 0.0)
+    home = HOME.copy()
+    home[:3] += u(0.015, 3)
+    grasp = grasp_point(glass_pose, sc.grasp)
+    pre = _offset_back(grasp, APPROACH + u(0.01))
+    lift = grasp.copy()
+    lift[2] += 0.12 + u(0.02)
+    place = pose_mul(place_pose(sc.place), GRASPS[sc.grasp])
+    preplace = place.copy()
+    if place_kind(sc.place) == "hang":
+        preplace[:3] += [-0.03 + u(0.01), u(0.01), 0.05 + u(0.01)]
+    else:
+        preplace[:3] += [u(0.01), u(0.01), 0.06 + u(0.01)]
+    mid = 0.5 * (lift + preplace)
+    mid[2] = max(lift[2], preplace[2]) + 0.03
+    if sc.grasp == "stem":  # turn the glass upside down on the way: half the roll by mid-way
+        half = quat_mul(axis_angle_quat([1, 0, 0], np.pi / 2), QUAT_SIDE)
+        mid[3:] = half
+    else:
+        mid[3:] = lift[3:]
+    retreat = _offset_back(place, APPROACH)
+    times = np.array([0.0, 0.22, 0.34, 0.40, 0.50, 0.60, 0.70, 0.80, 0.86, 1.0])
+    times[1:-1] += u(0.015, len(times) - 2)
+    poses = np.stack([home, pre, grasp, grasp, lift, mid, preplace, place, place, retreat])
+    grip = np.array([1, 1, 1, 0, 0, 0, 0, 0, 1, 1], float)
+    return times, poses, grip
+
+
+def interpolate(times, poses, grip, n_steps: int = N_STEPS):
+    """Minimum-jerk positions, slerped orientations and gripper between via points, sampled at
+    ``n_steps`` evenly spaced times in [0, 1]; returns ``(t, poses (T, 7), gripper (T,))``."""
+    t = np.linspace(0.0, 1.0, n_steps)
+    out = np.empty((n_steps, 7))
+    g = np.empty(n_steps)
+    seg = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 2)
+    for i in range(n_steps):
+        k = seg[i]
+        s = _min_jerk((t[i] - times[k]) / (times[k + 1] - times[k]))
+        out[i, :3] = (1 - s) * poses[k, :3] + s * poses[k + 1, :3]
+        out[i, 3:] = slerp(poses[k, 3:], poses[k + 1, 3:], s)
+        g[i] = (1 - s) * grip[k] + s * grip[k + 1]
+    out[:, 3:] = baxter.quat_normalise(out[:, 3:])
+    return t, out, g
+
+
+@dataclass
+class Episode:
+    """One executed run: arm joints, grip-site poses, gripper, glass poses, the occupied places
+    at every step, and the outcome."""
+
+    scenario: int
+    t: np.ndarray
+    q: np.ndarray
+    pose: np.ndarray
+    gripper: np.ndarray
+    glass: np.ndarray
+    occupied: list
+    target: str
+    grasp: str | None
+    final_place: str | None
+    success: bool
+    ik_error: float = 0.0
+    experts: np.ndarray | None = None
+    gates: np.ndarray | None = None
+    scenarios: np.ndarray | None = None
+    info: dict = field(default_factory=dict)
+
+    def qpos(self) -> np.ndarray:
+        return scene().full_qpos(self.q, self.gripper, self.glass, self.occupied)
+
+
+def glass_start(xy=None) -> np.ndarray:
+    x, y = GLASS_XY if xy is None else np.asarray(xy, float)
+    return np.r_[x, y, TABLE_TOP, QUAT_UP]
+
+
+def random_glass_xy(rng: np.random.Generator) -> np.ndarray:
+    return np.asarray(GLASS_XY) + rng.uniform(-GLASS_JITTER, GLASS_JITTER, 2)
+
+
+def home_q() -> np.ndarray:
+    """Joints of :data:`HOME` (cached)."""
+    return _home_q().copy()
+
+
+@functools.lru_cache(maxsize=1)
+def _home_q() -> np.ndarray:
+    q, _, _ = scene().b.ik(HOME, baxter.Q_READY, iters=400)
+    return q
+
+
+def demonstrate(scenario: int, rng: np.random.Generator | None = None, glass_xy=None,
+                n_steps: int = N_STEPS) -> Episode:
+    """A scripted demonstration of ``scenario`` executed through IK, the glass simulated.
+
+    ``rng`` adds the demonstrator's variation (see :func:`keyframes`); ``glass_xy`` defaults to
+    a random position (with ``rng``) or the nominal one.
+    """
+    scenario = check_scenario(scenario)
+    if isinstance(n_steps, bool) or not isinstance(n_steps, int) or n_steps < 20:
+        raise ValueError(f"n_steps must be an integer >= 20, got {n_steps!r}")
+    if glass_xy is None and rng is not None:
+        glass_xy = random_glass_xy(rng)
+    g0 = glass_start(glass_xy)
+    times, kp, kg = keyframes(scenario, g0, rng)
+    t, poses, grip = interpolate(times, kp, kg, n_steps)
+    b = scene().b
+    ik = b.ik_path(poses, home_q())
+    reached = b.fk_many(ik.q)
+    sim = GlassSim(g0)
+    glass = np.stack([sim.step(reached[i], grip[i]) for i in range(n_steps)])
+    sc = SCENARIOS[scenario]
+    final = placement(glass[-1])
+    ok = placement_success(glass[-1], not sim.held, sc.place, sc.occupied)
+    return Episode(scenario, t, ik.q, reached, grip, glass, [sc.occupied] * n_steps, sc.place,
+                   sim.grasp, final, ok, float(max(ik.position_error.max(), 0.0)),
+                   info={"glass_xy": g0[:2].tolist(),
+                         "rot_error": float(ik.orientation_error.max())})
+
+
+# ----------------------------------------------------------------------------- camera features
+class PCAFeatures:
+    """Image -> feature vector: principal components of rendered top-camera images, per tile.
+
+    The stand-in for the thesis' MobileNet-v2 features (whose pretrained weights cannot be
+    downloaded here).  The image is cut into a grid of ``tiles`` (rows, columns) and each tile
+    gets its own PCA, fitted on the training demonstrations' images (pixels scaled to [0, 1]);
+    the features are the tiles' ``n_components / n_tiles`` leading coordinates side by side.
+    Tiling keeps small, local changes (an occupied place on the rack) from being outweighed by
+    the large ones elsewhere (the moving glass), much as a convolutional feature map keeps
+    where things are.  Seeded (randomised SVD): the same images and seed give the same features.
+    """
+
+    def __init__(self, n_components: int = 16, seed: int = 0, tiles=(1, 1)):
+        if isinstance(n_components, bool) or not isinstance(n_components, int) or \
+                n_components < 1:
+            raise ValueError(f"n_components must be a positive integer, got {n_components!r}")
+        tiles = tuple(int(v) for v in tiles)
+        if len(tiles) != 2 or min(tiles) < 1:
+            raise ValueError(f"tiles must be (rows, columns) >= 1, got {tiles}")
+        n_tiles = tiles[0] * tiles[1]
+        if n_components % n_tiles:
+            raise ValueError(f"n_components ({n_components}) must be a multiple of the number "
+                             f"of tiles ({n_tiles})")
+        self.n_components = n_components
+        self.tiles = tiles
+        self.seed = int(seed)
+        self.shape = None
+        self.means: list | None = None
+        self.components: list | None = None
+        self.explained = None
+
+    @staticmethod
+    def _images(images) -> np.ndarray:
+        a = np.asarray(images)
+        if a.ndim == 3:
+            a = a[None]
+        if a.ndim != 4 or a.shape[-1] != 3:
+            raise ValueError(f"images must have shape (N, H, W, 3) or (H, W, 3), got {a.shape}")
+        return a
+
+    def _tiles(self, a: np.ndarray) -> list[np.ndarray]:
+        rows = np.array_split(np.arange(a.shape[1]), self.tiles[0])
+        cols = np.array_split(np.arange(a.shape[2]), self.tiles[1])
+        return [a[:, r[0]:r[-1] + 1, c[0]:c[-1] + 1].reshape(len(a), -1).astype(np.float32)
+                / 255.0 for r in rows for c in cols]
+
+    def fit(self, images) -> PCAFeatures:
+        import torch
+
+        a = self._images(images)
+        per = self.n_components // (self.tiles[0] * self.tiles[1])
+        if len(a) <= per:
+            raise ValueError(f"PCA needs more than {per} images, got {len(a)}")
+        self.shape = a.shape[1:]
+        self.means, self.components, explained = [], [], []
+        torch.manual_seed(self.seed)
+        for x in self._tiles(a):
+            mean = x.mean(axis=0)
+            xc = torch.from_numpy(x - mean)
+            _, s, v = torch.svd_lowrank(xc, q=per + 8, niter=6)
+            comp = v[:, :per].T.numpy()
+            # a fixed sign per component: its largest-magnitude pixel weight is positive
+            sign = np.sign(comp[np.arange(per), np.abs(comp).argmax(axis=1)])
+            self.means.append(mean)
+            self.components.append(comp * sign[:, None])
+            explained.append((s[:per].numpy() ** 2) / float((xc**2).sum()))
+        self.explained = np.concatenate(explained)
+        return self
+
+    def transform(self, images) -> np.ndarray:
+        if self.components is None:
+            raise RuntimeError("PCAFeatures.transform called before fit")
+        a = self._images(images)
+        if a.shape[1:] != self.shape:
+            raise ValueError(f"images have shape {a.shape[1:]}, the PCA was fitted on "
+                             f"{self.shape}")
+        out = np.concatenate([(x - m) @ c.T for x, m, c in
+                              zip(self._tiles(a), self.means, self.components, strict=True)],
+                             axis=1)
+        return out[0] if np.ndim(images) == 3 else out
+
+
+# ----------------------------------------------------------------------------- the dataset
+CACHE_DIR = Path(__file__).resolve().parent.parent / "build" / "cache" / "baxter_pick_place"
+CACHE_VERSION = 1
+
+
+def spec_key(spec: dict) -> str:
+    text = json.dumps({"v": CACHE_VERSION, **spec}, sort_keys=True)
+    return hashlib.sha1(text.encode()).hexdigest()[:12]
+
+
+@dataclass
+class PickPlaceData:
+    """The demonstrations, their images, the fitted features and ``SM(t)`` per step."""
+
+    episodes: list
+    images: np.ndarray  # (n_demos, T, H, W, 3) uint8
+    features: PCAFeatures
+    sm: np.ndarray  # (n_demos, T, F + 8)
+    labels: np.ndarray  # (n_demos,) scenario index
+    wall_s: float
+
+    @property
+    def n_features(self) -> int:
+        return self.features.n_components
+
+    def demos(self):
+        from lfdbook.demos import Demonstrations
+
+        return Demonstrations(self.sm, t=self.episodes[0].t, labels=self.labels)
+
+
+def sm_vector(features, pose, gripper) -> np.ndarray:
+    """``SM = [features, pose (7), gripper (1)]`` for one step or ``(T, .)`` steps."""
+    f, p = np.atleast_2d(features), np.atleast_2d(pose)
+    g = np.atleast_1d(np.asarray(gripper, float)).reshape(-1, 1)
+    out = np.concatenate([f, p, g], axis=1)
+    return out[0] if np.ndim(features) == 1 else out
+
+
+def episode_images(ep: Episode) -> np.ndarray:
+    return scene().render(ep.qpos())
+
+
+def pick_place_dataset(n_per_scenario: int = 10, n_steps: int = N_STEPS, n_components: int = 16,
+                       data_seed: int = 0, *, tiles=(1, 1), cache_dir=CACHE_DIR) -> PickPlaceData:
+    """``n_per_scenario`` demonstrations of each scenario (randomised glass position and
+    demonstrator variation), every one checked to succeed, their top-camera images, the PCA
+    features fitted on them and ``SM(t)`` (cached on disk under ``cache_dir``)."""
+    if isinstance(n_per_scenario, bool) or not isinstance(n_per_scenario, int) or \
+            n_per_scenario < 1:
+        raise ValueError(f"n_per_scenario must be a positive integer, got {n_per_scenario!r}")
+    start = time.perf_counter()
+    rng = np.random.default_rng(data_seed)
+    episodes = [demonstrate(sc, rng, n_steps=n_steps) for _ in range(n_per_scenario)
+                for sc in range(len(SCENARIOS))]
+    failed = [i for i, ep in enumerate(episodes) if not ep.success]
+    if failed:
+        raise RuntimeError(f"scripted demonstrations {failed} did not place the glass")
+    spec = {"n": n_per_scenario, "T": n_steps, "seed": int(data_seed),
+            "size": [IMAGE_W, IMAGE_H]}
+    path = None if cache_dir is None else Path(cache_dir) / f"images-{spec_key(spec)}.npz"
+    if path is not None and path.exists():
+        images = np.load(path)["images"]
+    else:
+        images = np.stack([episode_images(ep) for ep in episodes])
+        if path is not None:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            np.savez_compressed(path, images=images)
+    feats = PCAFeatures(n_components, seed=data_seed, tiles=tiles)
+    feats.fit(images.reshape(-1, *images.shape[2:]))
+    sm = np.stack([sm_vector(feats.transform(images[i]), ep.pose, ep.gripper)
+                   for i, ep in enumerate(episodes)])
+    labels = np.array([ep.scenario for ep in episodes])
+    return PickPlaceData(episodes, images, feats, sm, labels, time.perf_counter() - start)
+
+
+# ----------------------------------------------------------------------------- CNEP
+N_EXPERTS = 4
+
+
+PHASES = ("linear", "linear+pe")
+#: The training recipe the notebook uses (see :func:`train_cnep` and notebook 04d for why).
+RECIPE = {"phase": "linear+pe", "n_max": 5, "feature_gain": 3.0}
+
+
+def build_cnep(d_y: int, width: int = 128, seed: int = 0, phase: str = "linear",
+               n_steps: int = N_STEPS):
+    """CNEP with :data:`N_EXPERTS` experts and the author's loss coefficients (rescaled for K).
+
+    ``phase="linear"`` gives the experts the time ``t`` as the thesis' CNEP does;
+    ``"linear+pe"`` adds Chapter 5's positional encoding of the step index.
+    """
+    from lfdbook.cnep import CNEP
+    from lfdbook.pemp import LinearAndPositional, step_index_scale
+    from lfdbook.seeding import seed_everything
+
+    if phase not in PHASES:
+        raise ValueError(f"phase must be one of {PHASES}, got {phase!r}")
+    seed_everything(seed)
+    ph = None if phase == "linear" else LinearAndPositional(16, step_index_scale(n_steps))
+    return CNEP(d_y=d_y, n_experts=N_EXPERTS, encoder_widths=(width, width), latent_dim=width,
+                decoder_widths=(width, width), phase=ph)
+
+
+@dataclass
+class TrainedCNEP:
+    model: object
+    normaliser: object
+    n_features: int
+    wall_s: float
+    seed: int
+    n_iters: int
+
+
+def train_cnep(data: PickPlaceData, *, n_iters: int, seed: int = 0, width: int = 128,
+               batch_size: int = 32, n_max: int = 1, m_max: int = 10, lr: float = 1e-3,
+               phase: str = "linear", feature_gain: float = 1.0,
+               cache_dir=CACHE_DIR) -> TrainedCNEP:
+    """Train (or load from ``cache_dir``) a CNEP on ``data``'s normalised ``SM(t)``.
+
+    Each training sample conditions on ``1..n_max`` observations (default one: the controller
+    conditions on the current step only) and predicts ``1..m_max`` targets.  ``phase`` is the
+    time input (:func:`build_cnep`).  ``feature_gain`` multiplies the standardised image
+    features, so that the scene weighs more than the pose in what the gate reads (notebook 04d
+    shows why: at gain 1 the gate split a scenario by phase).  One draw of times
+    per batch (``shared_times``), so that the gate splits a batch by what it sees rather than by
+    when (see :func:`lfdbook.training.fit`).
+    """
+    import torch
+
+    from lfdbook.demos import Demonstrations, Normaliser
+    from lfdbook.training import fit, load_model, save_checkpoint
+
+    norm = Normaliser.fit(data.sm)
+    if isinstance(feature_gain, bool) or not isinstance(feature_gain, int | float) or \
+            not feature_gain > 0:
+        raise ValueError(f"feature_gain must be a positive number, got {feature_gain!r}")
+    if feature_gain != 1.0:  # standardised features scaled up: they weigh more in the input
+        scale = norm.scale.copy()
+        scale[:data.n_features] /= float(feature_gain)
+        norm = Normaliser(norm.mean, scale)
+    demos = Demonstrations(norm.transform(data.sm), t=data.episodes[0].t, labels=data.labels)
+    spec = {"sm": hashlib.sha1(np.ascontiguousarray(data.sm).tobytes()).hexdigest()[:16],
+            "iters": int(n_iters), "seed": int(seed), "width": int(width),
+            "bs": int(batch_size), "n_max": int(n_max), "m_max": int(m_max), "lr": float(lr),
+            "phase": phase, "gain": float(feature_gain)}
+    path = None if cache_dir is None else Path(cache_dir) / f"cnep-{spec_key(spec)}"
+    start = time.perf_counter()
+    if path is not None and path.with_name(path.name + ".pt").exists():
+        model = load_model(path)
+    else:
+        torch.set_num_threads(1)
+        model = build_cnep(demos.d_y, width, seed, phase, demos.n_steps)
+        from lfdbook.training import cosine_schedule
+
+        fit(model, demos, None, n_iters=n_iters, batch_size=batch_size, n_max=n_max,
+            m_max=m_max, lr=lr, seed=seed, shared_times=True, lr_schedule=cosine_schedule(),
+            progress=False)
+        if path is not None:
+            save_checkpoint(path, model)
+    return TrainedCNEP(model.eval(), norm, data.n_features, time.perf_counter() - start, seed,
+                       n_iters)
+
+
+def gate_on_demos(net: TrainedCNEP, data: PickPlaceData, stride: int = 1) -> np.ndarray:
+    """Gate probabilities ``(n_demos, T', K)`` conditioned on each single step of each
+    training demonstration (every ``stride``-th step), as the controller sees them."""
+    import torch
+
+    y = net.normaliser.transform(data.sm)[:, ::stride]
+    t = data.episodes[0].t[::stride]
+    n, m, d = y.shape
+    with torch.no_grad():
+        obs_y = torch.tensor(y.reshape(n * m, 1, d), dtype=torch.float32)
+        obs_t = torch.tensor(np.tile(t, n).reshape(-1, 1, 1), dtype=torch.float32)
+        mask = torch.ones(n * m, 1, dtype=torch.bool)
+        r = net.model.encode(obs_t, obs_y, mask)
+        gate = torch.softmax(net.model.gate(r), dim=-1).numpy()
+    return gate.reshape(n, m, -1)
+
+
+def expert_map(net: TrainedCNEP, data: PickPlaceData) -> dict:
+    """Which expert answers each scenario: the majority of the gate's argmax over every step of
+    its training demonstrations.  Returns ``{"expert_of": [k per scenario], "share": [...],
+    "one_to_one": bool, "counts": (4, K) array}``."""
+    arg = gate_on_demos(net, data).argmax(axis=-1)
+    counts = np.zeros((len(SCENARIOS), N_EXPERTS), int)
+    for sc in range(len(SCENARIOS)):
+        counts[sc] = np.bincount(arg[data.labels == sc].ravel(), minlength=N_EXPERTS)
+    expert_of = counts.argmax(axis=1)
+    share = counts.max(axis=1) / counts.sum(axis=1)
+    return {"expert_of": expert_of.tolist(), "share": share.tolist(),
+            "one_to_one": len(set(expert_of.tolist())) == len(SCENARIOS), "counts": counts}
+
+
+# ----------------------------------------------------------------------------- online control
+#: Largest commanded motion per control step (a rate limit, as a real arm's controller has).
+MAX_STEP_POS, MAX_STEP_ROT = 0.04, np.deg2rad(15.0)
+
+
+def _limit_step(current, target) -> np.ndarray:
+    out = target.copy()
+    d = target[:3] - current[:3]
+    n = np.linalg.norm(d)
+    if n > MAX_STEP_POS:
+        out[:3] = current[:3] + d * (MAX_STEP_POS / n)
+    ang = float(baxter.quat_angle(current[3:], target[3:]))
+    if ang > MAX_STEP_ROT:
+        out[3:] = slerp(current[3:], target[3:], MAX_STEP_ROT / ang)
+    return out
+
+
+def check_schedule(schedule, n_steps: int) -> list[tuple[int, int]]:
+    """``[(step, scenario), ...]``: the first at step 0, steps increasing, scenarios valid."""
+    if not isinstance(schedule, list | tuple) or not schedule:
+        raise ValueError("schedule must be a non-empty list of (step, scenario) pairs")
+    out = []
+    for item in schedule:
+        if not isinstance(item, list | tuple) or len(item) != 2:
+            raise ValueError(f"schedule entries are (step, scenario) pairs, got {item!r}")
+        step, sc = item
+        if isinstance(step, bool) or not isinstance(step, int | np.integer):
+            raise TypeError(f"schedule step must be an integer, got {step!r}")
+        out.append((int(step), check_scenario(sc)))
+    steps = [s for s, _ in out]
+    if steps[0] != 0 or any(b <= a for a, b in zip(steps[:-1], steps[1:], strict=False)) or \
+            steps[-1] >= n_steps:
+        raise ValueError(f"schedule steps must start at 0, increase and stay below {n_steps}, "
+                         f"got {steps}")
+    return out
+
+
+def run_online(net: TrainedCNEP, features: PCAFeatures, schedule, glass_xy=None,
+               n_steps: int = N_STEPS) -> Episode:
+    """The CNEP as an online controller, with the scene changed at the scheduled steps.
+
+    At each control step ``k`` the top camera is rendered (scene as scheduled, glass where it
+    is), its features, the current grip-site pose and the gripper form the observation
+    ``SM(t_k)``; the CNEP, conditioned on that one observation, predicts ``SM(t_{k+1})``; its
+    pose is executed through IK (after the rate limit :data:`MAX_STEP_POS`,
+    :data:`MAX_STEP_ROT`) and its gripper value commands the gripper.  The argmax expert and the
+    gate are recorded at every step.  Success: the glass ends released on the last scheduled
+    scenario's target place, which must be free.
+    """
+    import torch
+
+    schedule = check_schedule(schedule, n_steps)
+    if not isinstance(net, TrainedCNEP):
+        raise TypeError(f"net must be a TrainedCNEP, got {type(net).__name__}")
+    s = scene()
+    b = s.b
+    t = np.linspace(0.0, 1.0, n_steps)
+    scen = np.empty(n_steps, int)
+    for step, sc in schedule:
+        scen[step:] = sc
+    g0 = glass_start(glass_xy)
+    sim = GlassSim(g0)
+    q = home_q()
+    pose = b.fk(q)
+    grip = 1.0
+    qs, poses, grips, glasses, experts, gates = [], [], [], [], [], []
+    f = net.n_features
+    model, norm = net.model, net.normaliser
+    for k in range(n_steps):
+        glass = sim.step(pose, grip)
+        occ = SCENARIOS[scen[k]].occupied
+        qs.append(q)
+        poses.append(pose)
+        grips.append(grip)
+        glasses.append(glass)
+        img = s.render(s.full_qpos(q[None], [grip], glass[None], occ)[0])
+        obs = norm.transform(sm_vector(features.transform(img), pose, grip))
+        with torch.no_grad():
+            obs_y = torch.tensor(obs, dtype=torch.float32).reshape(1, 1, -1)
+            obs_t = torch.full((1, 1, 1), float(t[k]))
+            q_t = torch.full((1, 1, 1), float(t[min(k + 1, n_steps - 1)]))
+            mean, _, gate = model(obs_t, obs_y, torch.ones(1, 1, dtype=torch.bool), q_t)
+            e = int(gate.argmax(dim=1)[0])
+            pred = norm.inverse(mean[0, e, 0].numpy().astype(float))
+        experts.append(e)
+        gates.append(gate[0].numpy().astype(float))
+        if k == n_steps - 1:
+            break
+        target = pred[f:f + 7].copy()
+        target[3:] /= np.linalg.norm(target[3:])
+        if target[3:] @ pose[3:] < 0:
+            target[3:] = -target[3:]
+        target = _limit_step(pose, target)
+        q = b.ik_path(target[None], q, first_iters=80).q[0]
+        pose = b.fk(q)
+        pose[3:] = pose[3:] if pose[3:] @ poses[-1][3:] >= 0 else -pose[3:]
+        grip = float(np.clip(pred[-1], 0.0, 1.0))
+    final = SCENARIOS[scen[-1]]
+    glass_end = glasses[-1]
+    ok = placement_success(glass_end, not sim.held, final.place, final.occupied)
+    return Episode(int(scen[-1]), t, np.array(qs), np.array(poses), np.array(grips),
+                   np.array(glasses), [SCENARIOS[c].occupied for c in scen], final.place,
+                   sim.grasp, placement(glass_end), ok, experts=np.array(experts),
+                   gates=np.array(gates), scenarios=scen,
+                   info={"glass_xy": g0[:2].tolist(), "events": sim.events})
+
+
+# ----------------------------------------------------------------------------- switching runs
+#: Scenario sequences for runs with two changes: the second change comes after the grasp, so
+#: the last two scenarios share their grasp (rim: 0 and 2; stem: 1 and 3).
+SWITCH_SEQUENCES = ((1, 0, 2), (3, 0, 2), (1, 2, 0), (3, 2, 0),
+                    (0, 1, 3), (2, 1, 3), (0, 3, 1), (2, 3, 1))
+
+
+def random_switch_schedule(rng: np.random.Generator, n_steps: int = N_STEPS):
+    """A random sequence from :data:`SWITCH_SEQUENCES` and change steps: the first change
+    between 8 % and 20 % of the run (before the grasp), the second between 52 % and 62 %
+    (after the grasp and the lift)."""
+    seq = SWITCH_SEQUENCES[int(rng.integers(len(SWITCH_SEQUENCES)))]
+    k1 = int(round(rng.uniform(0.08, 0.20) * (n_steps - 1)))
+    k2 = int(round(rng.uniform(0.52, 0.62) * (n_steps - 1)))
+    return [(0, seq[0]), (k1, seq[1]), (k2, seq[2])]
+
+
+def switch_latencies(ep: Episode, expert_of) -> list[int | None]:
+    """Steps from each scene change until the argmax expert is the new scenario's expert
+    (``None`` if it never is before the next change or the end)."""
+    if ep.scenarios is None or ep.experts is None:
+        raise ValueError("ep is not an online run (no scenarios/experts recorded)")
+    changes = [k for k in range(1, len(ep.scenarios)) if ep.scenarios[k] != ep.scenarios[k - 1]]
+    out = []
+    for i, k in enumerate(changes):
+        end = changes[i + 1] if i + 1 < len(changes) else len(ep.scenarios)
+        want = expert_of[int(ep.scenarios[k])]
+        hits = np.flatnonzero(ep.experts[k:end] == want)
+        out.append(int(hits[0]) if len(hits) else None)
+    return out
+
+
+def expert_segments(experts) -> list[tuple[int, int]]:
+    """Run-length of an expert sequence: ``[(expert, n_steps), ...]``."""
+    out: list[tuple[int, int]] = []
+    for e in np.asarray(experts).tolist():
+        if out and out[-1][0] == e:
+            out[-1] = (e, out[-1][1] + 1)
+        else:
+            out.append((e, 1))
+    return out

@@ -1,0 +1,567 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3 (ipykernel)
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 4d · CNEP on a simulated Baxter: pick-and-place with expert switching
+#
+# The last Baxter experiment of the thesis (Section 4.4.5.2, Figures 4.13-4.16) asks more of
+# CNEP than a trajectory: it has to read a camera. Baxter takes a wine glass from the table and
+# puts it on a dish rack. It can hold the glass at the **rim** and hang it, right side up, on
+# one of two hooks on the side of the rack (*Hang #1*, *Hang #2*), or hold it at the **stem**,
+# turn it over and put it upside down on top (*Put #1*, *Put #2*). What the demonstrator did
+# depended on which places were already taken. A CNEP with four experts learned from 40
+# demonstrations in which every time step carried the image features of a top camera, the
+# gripper's pose and whether it was closed. At run time it was conditioned on what the robot
+# saw at that moment, and when the experimenters changed the rack twice during a run, the gate
+# handed the task to another expert and the glass still ended in a free place.
+#
+# We rebuild that in MuJoCo (`lfdbook.baxter_pick_place`, on the Baxter of `lfdbook.baxter`)
+# and measure it:
+#
+# 1. the scene, its four scenarios and the top camera;
+# 2. the kinematic grasp: how a glass is "held" without a contact simulation;
+# 3. 40 scripted demonstrations, executed through inverse kinematics;
+# 4. camera features: a substitute for MobileNet-v2;
+# 5. CNEP trained on $SM(t)$ = [features, pose, gripper]; which expert answers which scenario;
+# 6. CNEP as an online controller: single scenarios, then runs with two scene changes each
+#    (the Figure 4.16 experiment, randomised and repeated);
+# 7. a switching run in 3-D.
+#
+# What differs from the thesis, in short: the robot, the glass and the camera are simulated;
+# grasping is kinematic (no friction, the glass is attached when the gripper closes in the
+# right place); the image features are principal components of the rendered images rather
+# than a pretrained network's; and the controller limits how far one command may move the
+# gripper. Each point is explained where it comes up.
+
+# %% tags=["parameters"]
+PROFILE = "quick"
+SEED = 0
+
+# %%
+import time
+
+import matplotlib.pyplot as plt
+import numpy as np
+from IPython.display import display
+
+from lfdbook import baxter_pick_place as pp
+from lfdbook import meshcat_scene
+from lfdbook.baxter import quat_angle
+from lfdbook.profiles import by_profile, get_profile
+from lfdbook.seeding import seed_everything
+
+get_profile(PROFILE)  # a clear error for an unknown profile
+rng = seed_everything(SEED)
+CFG = by_profile(
+    PROFILE,
+    smoke={"n_per_scenario": 2, "n_steps": 40, "n_components": 8, "n_iters": 30,
+           "seeds": [SEED], "n_single": 1, "n_switch": 1},
+    quick={"n_per_scenario": 10, "n_steps": 100, "n_components": 16, "n_iters": 20_000,
+           "seeds": [SEED], "n_single": 1, "n_switch": 6},
+    full={"n_per_scenario": 10, "n_steps": 100, "n_components": 16, "n_iters": 30_000,
+          "seeds": [SEED, SEED + 1, SEED + 2], "n_single": 2, "n_switch": 10},
+)
+print(f"profile {PROFILE}: {4 * CFG['n_per_scenario']} demonstrations of {CFG['n_steps']} "
+      f"steps, {CFG['n_components']} image features, {CFG['n_iters']} iterations per CNEP, "
+      f"training seeds {CFG['seeds']}; {CFG['n_single']} single run(s) per scenario and "
+      f"{CFG['n_switch']} switching run(s) per seed")
+notebook_start = time.perf_counter()
+
+# %% [markdown]
+# ## The scene
+#
+# `pp.scene_spec()` starts from `lfdbook.baxter.base_spec()` (Baxter, its right gripper and a
+# table) and adds:
+#
+# * the **glass**: a foot, a stem and a bowl, three cylinders on one body with a free joint, so
+#   that its pose is part of `qpos` (and of the 3-D animation). Nothing is ever integrated with
+#   `mj_step`: the arm follows its IK solutions and the glass is moved by the grasp logic below;
+# * the **rack**: a box on the table with two hooks on the face towards the robot (the hang
+#   places) and two marked spots on top (the put places);
+# * three orange **occupier** glasses, also on free joints. Occupying a place means moving one
+#   onto it; a free occupier waits inside the table, where no camera sees it. The scene
+#   therefore changes without recompiling the model;
+# * a fixed **top camera** looking down on the table and the rack.
+#
+# The four scenarios and the behaviour taught for each (the first three are the thesis'; the
+# fourth is our choice, so that each expert has its own scenario):
+
+# %%
+s = pp.scene()
+for k, sc in enumerate(pp.SCENARIOS):
+    print(f"scenario {k}: {sc.name:31s} occupied {list(sc.occupied)!s:34s} -> grasp at the "
+          f"{sc.grasp}, place on {sc.place}")
+g_nominal = pp.glass_start()
+print("\ninverse kinematics of the grip-site poses that matter (error in mm / degrees):")
+for name, pose in [("home", pp.HOME), ("rim grasp", pp.grasp_point(g_nominal, "rim")),
+                   ("stem grasp", pp.grasp_point(g_nominal, "stem"))] + [
+        (p, pp.pose_mul(pp.place_pose(p), pp.GRASPS["rim" if p.startswith("Hang") else "stem"]))
+        for p in pp.PLACES]:
+    _, perr, rerr = s.b.ik(pose, pp.home_q())
+    print(f"  {name:10s} at {np.round(pose[:3], 3)}: {1000 * perr:.2f} mm, "
+          f"{np.degrees(rerr):.3f} deg")
+rim, stem = pp.grasp_point(g_nominal, "rim"), pp.grasp_point(g_nominal, "stem")
+print(f"rim and stem grasps differ by {np.degrees(quat_angle(rim[3:], stem[3:])):.0f} degrees "
+      "in orientation (from above vs from the side)")
+
+# %%
+q_home = pp.home_q()
+fig, axes = plt.subplots(1, 5, figsize=(16, 3.4))
+view = s.full_qpos(q_home[None], [1.0], g_nominal[None], pp.SCENARIOS[2].occupied)[0]
+axes[0].imshow(s.b.render(view, width=400, height=300))
+axes[0].set_title("the scene (scenario 2)", fontsize=9)
+for k, sc in enumerate(pp.SCENARIOS):
+    qp = s.full_qpos(q_home[None], [1.0], g_nominal[None], sc.occupied)[0]
+    axes[k + 1].imshow(s.render(qp, width=320, height=240))
+    axes[k + 1].set_title(f"top camera, scenario {k}\n{sc.name}", fontsize=9)
+for a in axes:
+    a.axis("off")
+plt.tight_layout()
+plt.show()
+print(f"the features use the same camera at {pp.IMAGE_W} x {pp.IMAGE_H} pixels, with geom "
+      f"groups {pp.CAMERA_HIDE} (the robot) hidden")
+
+# %% [markdown]
+# The top-camera images hide the robot (its collision primitives, group 0, and its meshes,
+# group 1). The arm's pose is already part of $SM(t)$, and from above the arm would cover the
+# rack for much of a run; without it the image describes the scene: the glass, the rack and
+# which places are taken. (In the camera image the robot's base is on the right, the far end
+# of the table on the left.)
+#
+# ## The kinematic grasp
+#
+# There is no contact simulation of fingers on glass. `pp.GlassSim` decides what the glass
+# does from the grip site's pose and the gripper opening (1 open, 0 closed):
+#
+# * when the gripper **closes** (its opening falls below 0.5) within
+#   `GRASP_TOL_POS` of the rim's or the stem's grasp point, with the gripper turned within
+#   `GRASP_TOL_ROT` of that grasp's orientation, the glass's pose relative to the gripper at
+#   that instant is stored, and from then on the glass pose is the gripper pose times that
+#   offset: it moves rigidly with the hand;
+# * when the gripper **opens** the glass stays where it is;
+# * a run **succeeds** when the glass ends released within `PLACE_TOL_POS` of the target
+#   place and with its axis within `PLACE_TOL_ROT` of the place's (right side up on a hook,
+#   upside down on top), and that place was free.
+#
+# A hand-made check of each rule:
+
+# %%
+print(f"grasp tolerance {1000 * pp.GRASP_TOL_POS:.0f} mm / "
+      f"{np.degrees(pp.GRASP_TOL_ROT):.0f} deg; placement tolerance "
+      f"{1000 * pp.PLACE_TOL_POS:.0f} mm / {np.degrees(pp.PLACE_TOL_ROT):.0f} deg")
+sim = pp.GlassSim(g_nominal)
+sim.step(rim, 1.0)
+sim.step(rim, 0.0)
+carried = pp.pose_mul(pp.place_pose("Hang #1"), pp.GRASPS["rim"])
+end_pose = sim.step(carried, 0.0)
+sim.step(carried, 1.0)
+print("closed at the rim -> held:", sim.grasp, "; carried to the hook and opened ->",
+      pp.placement(end_pose), "; success:",
+      pp.placement_success(sim.pose, not sim.held, "Hang #1", ()))
+print("the same but Hang #1 occupied -> success:",
+      pp.placement_success(sim.pose, not sim.held, "Hang #1", ("Hang #1",)))
+miss = pp.GlassSim(g_nominal)
+above = rim.copy()
+above[2] += 0.03
+miss.step(above, 1.0)
+miss.step(above, 0.0)
+print("closed 3 cm above the rim -> held:", miss.held)
+assert sim.grasp == "rim" and pp.placement(end_pose) == "Hang #1" and not miss.held
+
+# %% [markdown]
+# ## Demonstrations
+#
+# `pp.demonstrate(scenario, rng)` scripts what a demonstrator would do: from the start pose,
+# approach the grasp point along the gripper's axis (from above for the rim, from the side for
+# the stem), close, lift, carry (for a put, rolling the wrist by 180° on the way so that the
+# glass arrives upside down), lower onto the place, open and back off. The via points are
+# joined by minimum-jerk segments in position and spherical interpolation in orientation; the
+# gripper opening is interpolated the same way. Each demonstration draws the glass position
+# (±3.5 cm around the nominal spot) and the demonstrator's variation (start ±1.5 cm, via-point
+# timing ±1.5 % of the run, approach distance ±1 cm, lift height ±2 cm, pre-place offsets
+# ±1 cm). The poses are executed with `b.ik_path` and the **executed** grip-site poses (forward
+# kinematics of the IK solutions) are recorded; the glass is simulated along them and every
+# demonstration is checked to succeed.
+#
+# A trajectory is the 7-D pose (position and quaternion) and the gripper opening at `n_steps`
+# steps, $t \in [0, 1]$ for a 10 s run.
+
+# %%
+data = pp.pick_place_dataset(CFG["n_per_scenario"], CFG["n_steps"], CFG["n_components"],
+                             data_seed=SEED)
+eps = data.episodes
+print(f"{len(eps)} demonstrations ({CFG['n_per_scenario']} per scenario) recorded and "
+      f"rendered in {data.wall_s:.1f} s; SM array {data.sm.shape}")
+print("all demonstrations succeed:", all(ep.success for ep in eps),
+      "; largest IK position error:", f"{1000 * max(ep.ik_error for ep in eps):.2f} mm")
+for k in range(len(pp.SCENARIOS)):
+    mine = [ep for ep in eps if ep.scenario == k]
+    print(f"  scenario {k}: grasps {sorted({ep.grasp for ep in mine})}, places "
+          f"{sorted({ep.final_place for ep in mine})}")
+assert all(ep.success for ep in eps)
+
+# %%
+colours = ["tab:blue", "tab:orange", "tab:green", "tab:red"]
+
+
+def draw_paths(ax_xy, ax_z, episodes, style="-", lw=0.8, label=True):
+    for ep in episodes:
+        c = colours[ep.scenario]
+        lab = f"scenario {ep.scenario}" if label else None
+        ax_xy.plot(ep.pose[:, 1], ep.pose[:, 0], style, color=c, lw=lw, label=lab)
+        ax_z.plot(ep.t, ep.pose[:, 2], style, color=c, lw=lw, label=lab)
+
+
+fig, (ax1, ax2, ax3) = plt.subplots(1, 3, figsize=(15, 4))
+seen = set()
+for ep in eps:
+    draw_paths(ax1, ax2, [ep], label=ep.scenario not in seen)
+    seen.add(ep.scenario)
+    ax3.plot(ep.t, ep.gripper, color=colours[ep.scenario], lw=0.8)
+for p in pp.PLACES:
+    pose = pp.place_pose(p)
+    ax1.plot(pose[1], pose[0], "k^" if p.startswith("Hang") else "ks", ms=6)
+    ax1.annotate(p, (pose[1], pose[0]), fontsize=7, xytext=(3, 3), textcoords="offset points")
+ax1.set_xlabel("y (m)")
+ax1.set_ylabel("x (m)")
+ax1.set_title("grip-site paths seen from above (places: black)")
+ax1.legend(fontsize=7)
+ax2.set_xlabel("t")
+ax2.set_ylabel("z (m)")
+ax2.set_title("grip-site height")
+ax3.set_xlabel("t")
+ax3.set_ylabel("gripper (1 open, 0 closed)")
+ax3.set_title("gripper")
+plt.tight_layout()
+plt.show()
+
+# %% [markdown]
+# ## Camera features: a substitute for MobileNet-v2
+#
+# The thesis passed 640 × 480 images through a MobileNet-v2 pretrained on ImageNet, without its
+# classification layer, and used the 1280 numbers that came out. Those weights cannot be
+# downloaded here, and nothing trained on photographs is needed for a rendered scene with a
+# handful of objects. We use **principal component analysis** (PCA) of the top-camera images
+# instead: every step of every training demonstration is rendered at
+# 96 × 72 pixels, and the image is described by its coordinates along the directions in which
+# these images vary most (`pp.PCAFeatures`, a seeded randomised SVD; the images are cached
+# under `build/cache/baxter_pick_place`). This keeps what the thesis needs from its features:
+# a vector that changes with where the glass is and with which places are occupied, computed
+# from pixels alone. What it gives up is generality: PCA only knows these images.
+#
+# So $SM(t)$ = [features(t), pose(t), gripper(t)] has `n_components` + 7 + 1 dimensions here,
+# where the thesis had 1280 + 7 + 1.
+
+# %%
+feats = data.features
+print(f"{feats.n_components} components explain {feats.explained.sum():.1%} of the image "
+      f"variance (first five: {[round(float(v), 3) for v in feats.explained[:5]]})")
+f0 = data.sm[:, 0, :feats.n_components]  # the features at t = 0 of every demonstration
+centres = np.stack([f0[data.labels == k].mean(axis=0) for k in range(4)])
+within = max(np.linalg.norm(f0[data.labels == k] - centres[k], axis=1).max() for k in range(4))
+between = min(np.linalg.norm(centres[i] - centres[j]) for i in range(4) for j in range(i + 1, 4))
+print(f"at t = 0: largest distance of a demonstration to its scenario's mean {within:.2f}, "
+      f"smallest distance between two scenario means {between:.2f}")
+nearest = np.argmin(((f0[:, None] - centres[None]) ** 2).sum(-1), axis=1)
+print("check: nearest scenario mean recovers every demonstration's scenario at t = 0:",
+      bool((nearest == data.labels).all()))
+
+fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+for k in range(4):
+    sel = data.labels == k
+    axes[0].scatter(f0[sel, 0], f0[sel, 1], color=colours[k], s=18, label=f"scenario {k}")
+    ep = eps[int(np.flatnonzero(sel)[0])]
+    axes[1].plot(ep.t, data.sm[int(np.flatnonzero(sel)[0]), :, 0], color=colours[k])
+axes[0].set_xlabel("feature 1")
+axes[0].set_ylabel("feature 2")
+axes[0].set_title("features at t = 0 (one point per demonstration)")
+axes[0].legend(fontsize=7)
+axes[1].set_xlabel("t")
+axes[1].set_ylabel("feature 1")
+axes[1].set_title("feature 1 along one demonstration per scenario")
+plt.tight_layout()
+plt.show()
+
+# %% [markdown]
+# ## Training CNEP
+#
+# One CNEP with four experts (`pp.build_cnep`: encoder and experts of two hidden layers of 128,
+# a 128-D representation, the thesis author's loss coefficients rescaled for four experts as in
+# notebook 04b) learns the normalised $SM(t)$ of all 40 demonstrations. Each training sample
+# conditions on 1 to `n_max` observations of one demonstration and predicts up to ten others;
+# Adam at 1e-3 with a cosine decay, 32 trajectories a batch, one draw of times per batch
+# (`shared_times`, as in 04b). Trainings are cached under `build/cache/baxter_pick_place`.
+# Two choices of ours, both made after trying the thesis' plain recipe first during
+# development (those trial runs are not part of this notebook; Exercise 3 repeats them):
+#
+# * **The time input.** With the plain time $t$ as its only time input, the network learned
+#   these trajectories, which change pace abruptly (the gripper closes within 0.6 s, the arm
+#   stops at the grasp), too smoothly in our trials: the gripper closed centimetres short of
+#   the glass. We give the CNEP the positional encoding of Chapter 5 next to $t$
+#   (`phase="linear+pe"`); the gate, the experts and the loss are unchanged.
+# * **The weight of the image.** Every dimension of $SM$ is standardised, so the 16 features
+#   and the 8 pose and gripper values enter the encoder on the same scale. Pose and gripper
+#   change most with the *phase* of a run (approach, carry, place), the features most with the
+#   *scene*; at equal weights, in our trials, the gate split the two stem scenarios by phase
+#   (one expert before the wrist roll, one after) instead of by scene. The features are
+#   therefore scaled by
+#   `feature_gain` = 3 after standardising, so that what the camera sees dominates the
+#   representation that the gate reads; the thesis' 1280 feature dimensions against 8 had the
+#   same effect by sheer number.
+#
+# Which expert answers which scenario is read off the trained gate: conditioned on every single
+# step of a scenario's demonstrations, the gate's argmax votes, and the majority names the
+# scenario's expert. Nothing tells the network the scenario; if two scenarios end up with the
+# same expert, the map is not one-to-one, and we say so.
+
+# %%
+print("training recipe:", pp.RECIPE)
+nets, maps = {}, {}
+for seed in CFG["seeds"]:
+    nets[seed] = pp.train_cnep(data, n_iters=CFG["n_iters"], seed=seed, **pp.RECIPE)
+    maps[seed] = pp.expert_map(nets[seed], data)
+    em = maps[seed]
+    print(f"seed {seed}: trained (or loaded) in {nets[seed].wall_s:.1f} s; expert of scenario "
+          f"0..3 = {em['expert_of']}, majority shares {np.round(em['share'], 2).tolist()}, "
+          f"one-to-one: {em['one_to_one']}")
+    print("   votes (rows: scenario, columns: expert):", em["counts"].tolist())
+
+# %% [markdown]
+# ## CNEP as an online controller
+#
+# `pp.run_online` closes the loop. At control step $k$ (0.1 s apart):
+#
+# 1. render the top camera with the scene as it is now (glass wherever it is, occupiers where
+#    the experimenter put them) and compute its features;
+# 2. condition the CNEP on that **one** observation $(t_k, SM(t_k))$ and ask for
+#    $SM(t_{k+1})$; the argmax expert answers (and is recorded with the gate);
+# 3. send the predicted pose through IK from the current joints, and the predicted gripper
+#    value to the gripper; the glass follows the grasp rules above.
+#
+# One addition: a command may move the grip site by at most `MAX_STEP_POS` and turn it by at
+# most `MAX_STEP_ROT` per step, as a real arm's controller limits its speed. The demonstrations
+# stay below those limits; after a switch between experts whose trajectories are far apart,
+# the limit turns a jump into a short fast move.
+#
+# First, each scenario on its own, glass at a new random position, no changes:
+
+# %%
+print(f"rate limit {1000 * pp.MAX_STEP_POS:.0f} mm and {np.degrees(pp.MAX_STEP_ROT):.0f} deg "
+      "per step")
+run_rng = np.random.default_rng(SEED + 1000)
+single = {k: [] for k in range(4)}
+for seed, net in nets.items():
+    for k in range(4):
+        for _ in range(CFG["n_single"]):
+            ep = pp.run_online(net, feats, [(0, k)], pp.random_glass_xy(run_rng),
+                               n_steps=CFG["n_steps"])
+            single[k].append(ep)
+            print(f"seed {seed}, scenario {k}: grasped at the {ep.grasp}, glass ended on "
+                  f"{ep.final_place} (target {ep.target}) -> success {ep.success}; experts "
+                  f"{pp.expert_segments(ep.experts)}")
+single_rate = {k: float(np.mean([ep.success for ep in v])) for k, v in single.items()}
+print("success per scenario:", single_rate)
+
+# %% [markdown]
+# ## Changing the scene twice during a run (Figure 4.16)
+#
+# Each run draws a sequence of three scenarios from `pp.SWITCH_SEQUENCES` and two change
+# times: the first between 8 % and 20 % of the run, before the grasp; the second between 52 %
+# and 62 %, after the glass has been grasped and lifted. The last two scenarios of a sequence
+# use the same grasp, since the glass is already in the hand by then. The thesis' run is the
+# sequence 1 → 0 → 2: it starts with Hang #1 taken (stem, Put #1), Hang #1 is freed before the
+# grasp (rim, Hang #1), and after the rim grasp Hang #1 and Put #1 are taken (rim, Hang #2).
+#
+# A run counts as a success when the glass ends released on the final scenario's place. For
+# each change we also record the **switching latency**: the control steps from the change
+# until the argmax expert is the new scenario's expert (by the map above). The scene changes
+# between two control steps, so a latency of 0 steps means that the first image showing the
+# new scene already made the gate switch (at most one control period, 0.1 s, after the
+# change).
+
+# %%
+switch_runs = []
+for seed, net in nets.items():
+    for i in range(CFG["n_switch"]):
+        if i == 0:  # the thesis' own sequence first
+            last = CFG["n_steps"] - 1
+            sched = [(0, 1), (round(0.15 * last), 0), (round(0.57 * last), 2)]
+        else:
+            sched = pp.random_switch_schedule(run_rng, CFG["n_steps"])
+        ep = pp.run_online(net, feats, sched, pp.random_glass_xy(run_rng), n_steps=CFG["n_steps"])
+        lat = pp.switch_latencies(ep, maps[seed]["expert_of"])
+        switch_runs.append({"seed": seed, "schedule": sched, "episode": ep, "latency": lat})
+        print(f"seed {seed} run {i}: scenarios {[c for _, c in sched]} changed at steps "
+              f"{[k for k, _ in sched[1:]]}; experts {pp.expert_segments(ep.experts)}; "
+              f"latency {lat} steps; grasp {ep.grasp}, ended on {ep.final_place} "
+              f"(target {ep.target}) -> {ep.success}")
+dt = pp.DURATION / (CFG["n_steps"] - 1)
+switched = [lat for r in switch_runs for lat in r["latency"]]
+ok_switch = [lat is not None for lat in switched]
+switch_success = float(np.mean([r["episode"].success and all(x is not None for x in r["latency"])
+                                for r in switch_runs]))
+lat_steps = np.array([lat for lat in switched if lat is not None], float)
+print(f"\n{len(switch_runs)} switching runs: success (switched to the right expert at both "
+      f"changes and placed the glass) {switch_success:.0%}; placed correctly "
+      f"{np.mean([r['episode'].success for r in switch_runs]):.0%}; changes followed by the "
+      f"right expert {np.mean(ok_switch):.0%}")
+if len(lat_steps):
+    print(f"switching latency: mean {lat_steps.mean():.2f} steps = {lat_steps.mean() * dt:.2f} s "
+          f"(max {lat_steps.max():.0f} steps)")
+
+# %%
+show = switch_runs[0]
+ep = show["episode"]
+fig, axes = plt.subplots(2, 1, figsize=(11, 6), sharex=True)
+for e in range(pp.N_EXPERTS):
+    axes[0].plot(ep.t, ep.gates[:, e], lw=1.5, label=f"expert {e}")
+for k, _ in show["schedule"][1:]:
+    for a in axes:
+        a.axvline(ep.t[k], color="k", ls="--", lw=1)
+axes[0].set_ylabel("gate probability")
+axes[0].legend(fontsize=8, ncol=4)
+axes[0].set_title(f"gate during a switching run: scenarios "
+                  f"{[c for _, c in show['schedule']]} (dashed: scene changes)")
+axes[1].plot(ep.t, ep.scenarios, "k-", drawstyle="steps-post", label="scene (scenario)")
+mapped = np.array([maps[show["seed"]]["expert_of"].index(e)
+                   if e in maps[show["seed"]]["expert_of"] else -1 for e in ep.experts])
+axes[1].plot(ep.t, mapped, "o", ms=3, color="tab:purple",
+             label="scenario of the argmax expert")
+axes[1].plot(ep.t, ep.gripper * 3, color="tab:gray", lw=1, label="gripper x 3")
+axes[1].set_xlabel("t")
+axes[1].set_ylabel("scenario")
+axes[1].legend(fontsize=8)
+plt.tight_layout()
+plt.show()
+
+fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4))
+for k in range(4):
+    draw_paths(ax1, ax2, [e for e in eps if e.scenario == k][:1], style=":", lw=1.0)
+ax1.plot(ep.pose[:, 1], ep.pose[:, 0], "k-", lw=2, label="switching run")
+ax2.plot(ep.t, ep.pose[:, 2], "k-", lw=2, label="switching run")
+for k, _ in show["schedule"][1:]:
+    ax1.plot(ep.pose[k, 1], ep.pose[k, 0], "kx", ms=10)
+    ax2.axvline(ep.t[k], color="k", ls="--", lw=1)
+ax1.set_xlabel("y (m)")
+ax1.set_ylabel("x (m)")
+ax1.set_title("the switching run (black, x: changes) and one demonstration per scenario")
+ax2.set_xlabel("t")
+ax2.set_ylabel("z (m)")
+ax1.legend(fontsize=7)
+plt.tight_layout()
+plt.show()
+
+# %% [markdown]
+# The same run in 3-D (drag to orbit; *Controls → Animations* replays it). The collision
+# primitives of the robot are drawn, with the glass, the rack and the occupiers.
+
+# %%
+frames = np.unique(np.linspace(0, len(ep.t) - 1, min(50, len(ep.t))).round().astype(int))
+qpos = ep.qpos()[frames]
+anim = meshcat_scene.scene_from_mujoco(
+    s.b.model, qpos, fps=len(frames) / pp.DURATION, geom_groups=(0, 2),
+    camera_position=(1.9, 0.6, 0.9),
+    title=f"Baxter: CNEP pick-and-place, scenes {[c for _, c in show['schedule']]}")
+print(f"{anim.n_frames} frames")
+display(anim)
+
+# %% [markdown]
+# ## The claim
+#
+# The thesis claims that CNEP with four experts completes the scenarios and switches experts
+# online when the scene changes. We count it as reproduced when every scenario succeeds in its
+# single runs and at least 80 % of the switching runs both switch to the right expert after
+# each change and place the glass on the final scenario's place.
+
+# %%
+all_single = all(v == 1.0 for v in single_rate.values())
+claim = all_single and switch_success >= 0.8
+print(f"every scenario succeeds on its own: {all_single} ({single_rate}); switching success "
+      f"{switch_success:.0%} >= 80 %: {switch_success >= 0.8}; one-to-one expert maps: "
+      f"{[maps[sd]['one_to_one'] for sd in nets]}")
+print("check: claim holds:", claim)
+if PROFILE != "smoke":
+    assert all(ep.success for ep in eps)
+
+# %% [markdown]
+# ## Saving the results (`full` profile)
+
+# %%
+if PROFILE == "full":
+    from pathlib import Path
+
+    import lfdbook
+    from lfdbook.results import ExperimentResult, ResultRow
+
+    out = Path(lfdbook.__file__).resolve().parent.parent / "results"
+    rows = []
+    per_seed_switch = [float(np.mean([r["episode"].success and None not in r["latency"]
+                                      for r in switch_runs if r["seed"] == sd])) for sd in nets]
+    rows.append(ResultRow.over_seeds("CNEP-4", "switching_runs", "success_rate",
+                                     per_seed_switch))
+    rows.append(ResultRow("CNEP-4", "switching_runs", "switch_latency_s",
+                          float(lat_steps.mean() * dt) if len(lat_steps) else 0.0,
+                          float(lat_steps.std() * dt) if len(lat_steps) else 0.0,
+                          max(len(lat_steps), 1)))
+    rows.append(ResultRow("CNEP-4", "switching_runs", "switched_fraction",
+                          float(np.mean(ok_switch)), 0.0, len(ok_switch)))
+    n1 = CFG["n_single"]  # single[k] holds n1 runs per seed, seed after seed
+    for k in range(len(pp.SCENARIOS)):
+        rows.append(ResultRow.over_seeds(
+            "CNEP-4", f"scenario_{k}", "success_rate",
+            [float(np.mean([ep.success for ep in single[k][i * n1:(i + 1) * n1]]))
+             for i in range(len(nets))]))
+    rows.append(ResultRow.over_seeds("CNEP-4", "expert_map", "one_to_one",
+                                     [float(maps[sd]["one_to_one"]) for sd in nets]))
+    rows.append(ResultRow("CNEP-4", "pick_and_place", "claim", float(claim), 0.0, 1))
+    wall = time.perf_counter() - notebook_start
+    path = ExperimentResult("baxter_pick_place", PROFILE, list(nets), rows, wall,
+                            "make reproduce (notebooks/04d_baxter_pick_place.py, "
+                            "PROFILE=full)").save(out)
+    print("wrote", path.name)
+print(f"wall time {time.perf_counter() - notebook_start:.1f} s")
+
+# %% [markdown]
+# ## Summary
+#
+# * The scene adds a glass, a rack with two hooks and two put places, three occupier glasses
+#   and a top camera to the simulated Baxter; everything is kinematic, and the occupiers
+#   change the scene by moving, not by recompiling.
+# * A glass is held when the gripper closes within a tolerance of its rim or stem; it then
+#   moves rigidly with the hand and stays where it is released. Success means released on the
+#   right, free place, right side up on a hook or upside down on top.
+# * 40 scripted demonstrations, executed through IK, all succeed; the rim grasp comes from
+#   above and the stem grasp from the side, and putting a glass upside down means rolling the
+#   wrist by half a turn on the way.
+# * Principal components of the rendered top-camera images stand in for MobileNet-v2: they
+#   tell the four scenarios apart and move with the glass.
+# * CNEP with four experts, conditioned at every step on the current observation only, runs as
+#   an online controller. The printed tables above give, for this profile, how each scenario
+#   fares alone, whether the gate's experts map one-to-one onto the scenarios, how often a
+#   run with two scene changes switches to the right expert and places the glass, and how
+#   fast it switches.
+#
+# ## Exercises
+#
+# 1. Show the robot to the camera (`pp.CAMERA_HIDE = ()`, then rebuild the data set). Does the
+#    expert map change? Do the features still separate the scenarios while the arm covers the
+#    rack?
+# 2. Shrink the features to 4 principal components. Which fails first: telling the scenarios
+#    apart, or grasping the glass at its random position?
+# 3. Train with `feature_gain=1` (the features on the same scale as the pose) and print the
+#    expert map. Which scenarios share an expert, and at which step of their demonstrations
+#    does the gate change its mind? Then try `phase="linear"`: where do the runs fail?
+# 4. Change the scene a third time, after the glass is on its place. What should a controller
+#    do then, and what does this one do?
+# 5. Remove the rate limit (`pp.MAX_STEP_POS = pp.MAX_STEP_ROT = np.inf`). Where in a switching
+#    run does the commanded pose jump, and does the run still succeed?

@@ -1,0 +1,153 @@
+"""Chapter 4d: the pick-and-place scene, the kinematic grasp, the demonstrations, the camera
+features and the switching bookkeeping (lfdbook.baxter_pick_place)."""
+
+import importlib.util
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mink")
+if importlib.util.find_spec("robosuite") is None:  # only its asset files are used
+    pytest.skip("the robosuite wheel (Baxter's model files) is not installed",
+                allow_module_level=True)
+
+from lfdbook import baxter_pick_place as pp  # noqa: E402
+
+
+@pytest.mark.parametrize("scenario", range(4))
+def test_scripted_demo_succeeds(scenario):
+    ep = pp.demonstrate(scenario, np.random.default_rng(scenario))
+    sc = pp.SCENARIOS[scenario]
+    assert ep.success and ep.final_place == sc.place and ep.grasp == sc.grasp
+    assert ep.ik_error < 1e-3
+    assert ep.pose.shape == (pp.N_STEPS, 7) and ep.gripper.shape == (pp.N_STEPS,)
+    assert np.allclose(np.linalg.norm(ep.pose[:, 3:], axis=1), 1.0)
+
+
+def test_rim_and_stem_grasps_differ_in_orientation():
+    g = pp.glass_start()
+    rim, stem = pp.grasp_point(g, "rim"), pp.grasp_point(g, "stem")
+    from lfdbook.baxter import quat_angle
+
+    assert quat_angle(rim[3:], stem[3:]) > np.deg2rad(60)
+
+
+def test_kinematic_grasp_follows_and_releases():
+    g0 = pp.glass_start()
+    grip = pp.grasp_point(g0, "rim")
+    sim = pp.GlassSim(g0)
+    sim.step(grip, 1.0)
+    sim.step(grip, 0.0)  # closes at the rim: grasped
+    assert sim.held and sim.grasp == "rim"
+    moved = grip.copy()
+    moved[:3] += [0.1, 0.05, 0.2]
+    pose = sim.step(moved, 0.0)
+    assert np.allclose(pose[:3], g0[:3] + [0.1, 0.05, 0.2], atol=1e-9)
+    left = sim.step(moved, 1.0)  # opens: stays
+    again = moved.copy()
+    again[:3] += [0.3, 0.0, 0.0]
+    assert np.allclose(sim.step(again, 1.0), left) and not sim.held
+
+
+def test_closing_away_from_the_glass_grasps_nothing():
+    g0 = pp.glass_start()
+    grip = pp.grasp_point(g0, "stem")
+    grip[:3] += [0.0, 0.0, 0.05]  # 5 cm above the stem grasp point
+    sim = pp.GlassSim(g0)
+    sim.step(grip, 1.0)
+    sim.step(grip, 0.0)
+    assert not sim.held and sim.events == [("close", None)]
+    wrong = pp.grasp_point(g0, "rim")
+    wrong[3:] = pp.grasp_point(g0, "stem")[3:]  # rim position, side orientation
+    assert pp.which_grasp(g0, wrong) is None
+
+
+def test_placement_success_and_failures():
+    hang = pp.place_pose("Hang #1")
+    assert pp.placement(hang) == "Hang #1"
+    assert pp.placement_success(hang, True, "Hang #1", ())
+    assert not pp.placement_success(hang, True, "Hang #1", ("Hang #1",))  # occupied
+    assert not pp.placement_success(hang, False, "Hang #1", ())  # still held
+    off = hang.copy()
+    off[:3] += [0.0, 0.05, 0.0]
+    assert pp.placement(off) is None
+    flipped = np.r_[hang[:3], pp.QUAT_FLIP]  # upside down on a hook
+    assert pp.placement(flipped) is None
+    put = pp.place_pose("Put #2")
+    assert pp.placement(put) == "Put #2" and pp.placement(np.r_[put[:3], pp.QUAT_UP]) is None
+
+
+def test_features_separate_the_scenarios():
+    s = pp.scene()
+    rng = np.random.default_rng(0)
+    q = pp.home_q()
+    imgs, labels = [], []
+    for _ in range(4):
+        g = pp.glass_start(pp.random_glass_xy(rng))
+        for sc in range(4):
+            imgs.append(s.render(s.full_qpos(q[None], [1.0], g[None],
+                                             pp.SCENARIOS[sc].occupied)[0]))
+            labels.append(sc)
+    imgs, labels = np.array(imgs), np.array(labels)
+    feats = pp.PCAFeatures(6, seed=0).fit(imgs[:12])
+    f = feats.transform(imgs)
+    centres = np.stack([f[:12][labels[:12] == k].mean(axis=0) for k in range(4)])
+    pred = np.argmin(((f[12:, None] - centres[None]) ** 2).sum(-1), axis=1)
+    assert (pred == labels[12:]).all()  # held-out glass position, nearest centroid
+
+
+def test_switch_latencies_and_segments():
+    ep = pp.Episode(2, np.linspace(0, 1, 8), np.zeros((8, 7)), np.zeros((8, 7)), np.ones(8),
+                    np.zeros((8, 7)), [()] * 8, "Hang #2", None, None, False,
+                    experts=np.array([1, 1, 1, 3, 3, 3, 2, 2]),
+                    scenarios=np.array([1, 1, 0, 0, 0, 2, 2, 2]))
+    expert_of = [3, 1, 2, 0]
+    assert pp.switch_latencies(ep, expert_of) == [1, 1]
+    assert pp.expert_segments(ep.experts) == [(1, 3), (3, 3), (2, 2)]
+
+
+def test_bad_inputs():
+    with pytest.raises(ValueError, match="scenario"):
+        pp.check_scenario(4)
+    with pytest.raises(TypeError, match="scenario"):
+        pp.check_scenario(True)
+    with pytest.raises(ValueError, match="place"):
+        pp.place_pose("Hang #3")
+    with pytest.raises(ValueError, match="grasp"):
+        pp.grasp_point(pp.glass_start(), "handle")
+    with pytest.raises(ValueError, match="glass_pose"):
+        pp.GlassSim(np.zeros(7))
+    with pytest.raises(ValueError, match="images"):
+        pp.PCAFeatures(4).fit(np.zeros((10, 4, 4)))
+    with pytest.raises(ValueError, match="n_components"):
+        pp.PCAFeatures(0)
+    with pytest.raises(ValueError, match="multiple"):
+        pp.PCAFeatures(5, tiles=(2, 1))
+    with pytest.raises(ValueError, match="schedule"):
+        pp.check_schedule([(5, 0)], 100)
+    with pytest.raises(ValueError, match="schedule"):
+        pp.check_schedule([(0, 0), (120, 1)], 100)
+    with pytest.raises(ValueError, match="occupied"):
+        pp.scene().occupier_poses(("Hang #1", "Hang #1"))
+    with pytest.raises(ValueError, match="n_steps"):
+        pp.demonstrate(0, n_steps=5)
+
+
+def test_online_controller_runs_and_records_the_gate(tmp_path):
+    data = pp.pick_place_dataset(1, 20, 4, data_seed=3, cache_dir=tmp_path)
+    assert data.sm.shape == (4, 20, 4 + 8) and sorted(data.labels.tolist()) == [0, 1, 2, 3]
+    net = pp.train_cnep(data, n_iters=3, seed=0, width=16, feature_gain=3.0, n_max=2,
+                        cache_dir=tmp_path)
+    plain = pp.train_cnep(data, n_iters=3, seed=0, width=16, n_max=2, cache_dir=None)
+    assert np.allclose(net.normaliser.scale[:4] * 3.0, plain.normaliser.scale[:4])
+    assert np.allclose(net.normaliser.scale[4:], plain.normaliser.scale[4:])
+    em = pp.expert_map(net, data)
+    assert len(em["expert_of"]) == 4 and em["counts"].sum() == 4 * 20
+    ep = pp.run_online(net, data.features, [(0, 1), (8, 0)], n_steps=20)
+    assert ep.gates.shape == (20, pp.N_EXPERTS) and np.allclose(ep.gates.sum(axis=1), 1.0)
+    assert ep.scenarios.tolist() == [1] * 8 + [0] * 12 and ep.target == "Hang #1"
+    assert len(pp.switch_latencies(ep, em["expert_of"])) == 1
+    with pytest.raises(TypeError, match="net"):
+        pp.run_online(object(), data.features, [(0, 0)], n_steps=20)
+    with pytest.raises(ValueError, match="feature_gain"):
+        pp.train_cnep(data, n_iters=1, feature_gain=0.0, cache_dir=None)
