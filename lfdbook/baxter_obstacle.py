@@ -18,8 +18,10 @@ on :mod:`lfdbook.baxter`:
 * :func:`rollout` -- condition on a start at t = 0, predict (CNEP: the argmax expert), pass
   the prediction through the PID via-point controller of :mod:`lfdbook.pid`, execute it
   (Cartesian: through IK; joint: directly) and measure it with MuJoCo's contacts;
-* :func:`evaluate`, :func:`summarise`, :func:`wilson_interval`, :func:`mcnemar_exact` -- the
-  collision rates over many starts and the paired test of CNEP against CNMP.
+* :func:`evaluate`, :func:`summarise`, :func:`claim_holds` -- the collision, reach and press
+  rates over many starts (Wilson intervals, :func:`lfdbook.nav.stats.wilson_interval`), the
+  paired exact McNemar test of CNEP against CNMP (:func:`lfdbook.nav.stats.mcnemar_exact`)
+  and the expert-by-side table of each CNEP (:func:`expert_side_table`).
 
 The arm is replayed kinematically (see :mod:`lfdbook.baxter`), so a collision is a property of
 the commanded motion: MuJoCo's collision detection between the arm's collision geoms and the
@@ -29,7 +31,6 @@ box decides it, frame by frame.
 from __future__ import annotations
 
 import functools
-import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,7 +44,7 @@ from lfdbook.seeding import check_seed
 #: Where trained networks are cached (a build product, never committed).
 CACHE_DIR = Path(__file__).resolve().parents[1] / "build" / "cache" / "baxter_obstacle"
 #: Bump when a change to the scene, the demonstrations or the training invalidates the cache.
-CACHE_VERSION = 1
+CACHE_VERSION = 2
 
 # -- the scene -------------------------------------------------------------------------------------
 #: The box: centre (x, y) on the table and half sizes (x, y, z); its top is 22 cm above the table.
@@ -278,6 +279,8 @@ SCALE_FLOOR = {"cartesian": np.array([0.01] * 3 + [0.05] * 4), "joint": np.full(
 #: at 1e-3 instead of 3e-4 and a cosine decay of the learning rate to 5 % of it (two
 #: demonstrations are learned in a few thousand iterations that way).
 RECIPE = {"batch_size": 32, "n_max": 10, "m_max": 10, "lr": 1e-3}
+#: Where the cosine learning-rate decay ends, as a fraction of ``RECIPE["lr"]``.
+LR_FINAL_FRACTION = 0.05
 N_EXPERTS = 2
 
 
@@ -333,6 +336,27 @@ def make_model(method: str, *, d_y: int = 7, n_steps: int = N_STEPS):
     raise ValueError(f"method must be one of {METHODS}, got {method!r}")
 
 
+def training_spec(method: str, space: str, *, n_iters: int, seed: int = 0,
+                  demos: ObstacleDemos | None = None) -> dict:
+    """Everything that changes the weights :func:`train_model` produces (its cache key): the
+    data (scene, via points, a checksum of the recorded joints), the normalisation floors, the
+    network's configuration (sizes, phase, expert count, CNEP's loss weights), the recipe, the
+    schedule, the iterations and the seed."""
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    _check_space(space)
+    n_iters = check_positive_int("n_iters", n_iters)
+    seed = check_seed(seed)
+    demos = demonstrations() if demos is None else demos
+    n_steps = len(demos.t)
+    return {"v": CACHE_VERSION, "method": method, "space": space, "n_iters": n_iters,
+            "seed": seed, "recipe": RECIPE, "schedule": {"cosine": LR_FINAL_FRACTION},
+            "model": make_model(method, n_steps=n_steps).config(),
+            "scale_floor": SCALE_FLOOR[space].tolist(), "via_t": VIA_T, "via_xyz": VIA_XYZ,
+            "box": [BOX_CENTRE, BOX_HALF], "n_steps": n_steps,
+            "demo_checksum": round(float(np.abs(demos.joints).sum()), 6)}
+
+
 def train_model(method: str, space: str, *, n_iters: int, seed: int = 0,
                 cache_dir: str | Path | None = CACHE_DIR):
     """Train (or load from the cache) ``method`` on the demonstrations of ``space``.
@@ -340,7 +364,7 @@ def train_model(method: str, space: str, *, n_iters: int, seed: int = 0,
     CNEP draws one set of context times per batch (its gate must then split the batch by the
     values, see :func:`lfdbook.training.fit`), CNMP one per sample; both train with
     :data:`RECIPE`, keep no validation set (there are two demonstrations) and are cached under
-    a hash of everything that determines them.
+    a hash of :func:`training_spec`.
     """
     from lfdbook.nav.learning import cached_model
     from lfdbook.seeding import seed_everything
@@ -352,17 +376,14 @@ def train_model(method: str, space: str, *, n_iters: int, seed: int = 0,
     n_iters = check_positive_int("n_iters", n_iters)
     seed = check_seed(seed)
     demos = demonstrations()
-    spec = {"v": CACHE_VERSION, "method": method, "space": space, "n_iters": n_iters,
-            "seed": seed, "recipe": RECIPE, "schedule": "cosine 0.05", "via_t": VIA_T,
-            "via_xyz": VIA_XYZ, "box": [BOX_CENTRE, BOX_HALF], "n_steps": len(demos.t),
-            "demo_checksum": round(float(np.abs(demos.joints).sum()), 6)}
+    spec = training_spec(method, space, n_iters=n_iters, seed=seed, demos=demos)
 
     def train():
         data = training_set(space, demos)
         seed_everything(seed)
         model = make_model(method, n_steps=data.n_steps)
         fit(model, data, None, n_iters=n_iters, seed=seed, shared_times=method == "CNEP",
-            lr_schedule=cosine_schedule(), progress=False, **RECIPE)
+            lr_schedule=cosine_schedule(LR_FINAL_FRACTION), progress=False, **RECIPE)
         return model
 
     return cached_model(f"{space}-{method}-s{seed}-{n_iters}", spec, train,
@@ -476,7 +497,8 @@ def rollout(model, space: str, start_position, demos: ObstacleDemos | None = Non
     The prediction goes through :func:`lfdbook.pid.pid_via_points` with the start as its via
     point at t = 0 (and the robot starting there); a Cartesian one is then turned into joints
     by IK from the start joints.  Returns :func:`measure`'s dict plus ``joints`` (T, 7),
-    ``prediction`` and, for a CNEP, ``gate`` and ``expert``.
+    ``prediction``, ``ik_error`` (the largest IK position error along the executed Cartesian
+    path, m; NaN in joint space) and, for a CNEP, ``gate`` and ``expert``.
     """
     from lfdbook.pid import pid_via_points
 
@@ -488,12 +510,14 @@ def rollout(model, space: str, start_position, demos: ObstacleDemos | None = Non
     traj = pid_via_points(pred["mean"], demos.t, [0.0], y0[None], x0=y0, **PID)
     if space == "cartesian":
         traj[:, 3:] = baxter.quat_normalise(traj[:, 3:])
-        joints = scene().ik_path(traj, q0).q
+        ik = scene().ik_path(traj, q0)
+        joints, ik_error = ik.q, float(ik.position_error.max())
     else:
         b = scene()
-        joints = np.clip(traj, b.lower, b.upper)
+        joints, ik_error = np.clip(traj, b.lower, b.upper), float("nan")  # no IK in joint space
     out = measure(joints)
-    out.update(joints=joints, prediction=pred["mean"], start=np.asarray(start_position, float))
+    out.update(joints=joints, prediction=pred["mean"], start=np.asarray(start_position, float),
+               ik_error=ik_error)
     for key in ("gate", "expert"):
         if key in pred:
             out[key] = pred[key]
@@ -502,7 +526,17 @@ def rollout(model, space: str, start_position, demos: ObstacleDemos | None = Non
 
 def evaluate(model, method: str, space: str, starts, *, seed: int = 0) -> list[dict]:
     """:func:`rollout` from every start ``(n, 3)``; each result is tagged with the method,
-    space, training seed and start index."""
+    space, training seed and start index.  ``method`` must name ``model``'s class."""
+    from lfdbook.cnep import CNEP
+    from lfdbook.cnp import CNMP
+
+    classes = {"CNEP": CNEP, "CNMP": CNMP}
+    if method not in classes:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    if not isinstance(model, classes[method]):
+        raise TypeError(f"method {method!r} needs a {classes[method].__name__} model, got "
+                        f"{type(model).__name__}")
+    _check_space(space)
     starts = np.asarray(starts, float)
     if starts.ndim != 2 or starts.shape[1] != 3 or len(starts) == 0:
         raise ValueError(f"starts must have shape (n, 3), got {starts.shape}")
@@ -515,98 +549,117 @@ def evaluate(model, method: str, space: str, starts, *, seed: int = 0) -> list[d
 
 
 # -- statistics ------------------------------------------------------------------------------------
-def wilson_interval(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
-    """Wilson score interval (95 % by default) of a proportion ``k / n``."""
-    n = check_positive_int("n", n)
-    if isinstance(k, bool) or not 0 <= int(k) <= n:
-        raise ValueError(f"k must be an integer in [0, n={n}], got {k!r}")
-    p = k / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return max(0.0, centre - half), min(1.0, centre + half)
+#: The claim's thresholds: CNEP collision-free in at least FREE_RATE of the runs (pooled over
+#: seeds and starts), pressing the button in at least PRESS_RATE of them, and CNMP colliding
+#: more often with a one-sided exact McNemar p below ALPHA, in each space.
+FREE_RATE, PRESS_RATE, ALPHA = 0.95, 0.90, 0.05
 
 
-def mcnemar_exact(a, b) -> dict:
-    """Exact one-sided McNemar test on paired booleans: does ``b`` fail more often than ``a``?
+def _group_summary(group) -> dict:
+    from lfdbook.nav.stats import wilson_interval
 
-    ``a[i]`` and ``b[i]`` are the outcomes (True = collided) of the two methods on the same
-    pair ``i`` (same training seed, same start).  Under the null hypothesis the discordant
-    pairs split like fair coin flips; ``p`` is P(X >= n_b_only) for X ~ Bin(n_disc, 1/2).
-    """
-    from scipy.stats import binomtest
+    seeds = sorted({r["seed"] for r in group})
 
-    a, b = np.asarray(a, bool), np.asarray(b, bool)
-    if a.shape != b.shape or a.ndim != 1 or a.size == 0:
-        raise ValueError(f"a and b must be equal-length 1-D boolean arrays, got {a.shape}, "
-                         f"{b.shape}")
-    only_b, only_a = int((b & ~a).sum()), int((a & ~b).sum())
-    n = only_a + only_b
-    p = 1.0 if n == 0 else float(binomtest(only_b, n, 0.5, alternative="greater").pvalue)
-    return {"b_only": only_b, "a_only": only_a, "p": p}
+    def per_seed(key):
+        return [float(np.mean([r[key] for r in group if r["seed"] == s])) for s in seeds]
 
-
-def fisher_one_sided(k_a: int, n_a: int, k_b: int, n_b: int) -> float:
-    """One-sided Fisher exact p that method b's failure share ``k_b/n_b`` exceeds ``k_a/n_a``."""
-    from scipy.stats import fisher_exact
-
-    table = [[k_b, n_b - k_b], [k_a, n_a - k_a]]
-    return float(fisher_exact(table, alternative="greater")[1])
+    hits = np.array([r["collided"] for r in group])
+    sides = [r["side"] for r in group]
+    ik = [r["ik_error"] for r in group if np.isfinite(r.get("ik_error", np.nan))]
+    out = {"n": len(group), "seeds": seeds, "collisions": int(hits.sum()),
+           "rate": float(hits.mean()), "wilson": wilson_interval(int(hits.sum()), len(hits)),
+           "per_seed_rate": per_seed("collided"),
+           "max_penetration": float(max(r["max_penetration"] for r in group)),
+           "worst_clearance": float(min(r["min_clearance"] for r in group)),
+           "table_contacts": int(sum(r["table_contact"] for r in group)),
+           "button_distance": float(np.mean([r["button_distance"] for r in group])),
+           "per_seed_button_distance": per_seed("button_distance"),
+           "reached": int(sum(r["reached"] for r in group)),
+           "per_seed_reached": per_seed("reached"),
+           "pressed": int(sum(r["pressed"] for r in group)),
+           "per_seed_pressed": per_seed("pressed"),
+           "per_seed_left": [float(np.mean([r["side"] == "left" for r in group
+                                            if r["seed"] == s])) for s in seeds],
+           "sides": {s: sides.count(s) for s in ("left", "right", "through")},
+           "max_ik_error": float(max(ik)) if ik else float("nan")}
+    return out
 
 
 def summarise(runs) -> dict:
-    """Per (method, space): counts, rates, Wilson intervals, clearances, sides, button
-    distances, and per space the paired McNemar and the Fisher test of CNEP against CNMP."""
+    """Per (method, space): counts, rates (pooled and per seed), the Wilson interval of the
+    pooled collision rate, the worst clearance, reach and press counts, sides and the largest
+    IK error; per space the exact one-sided McNemar test, paired over (seed, start), of
+    "CNMP collides more often than CNEP".
+
+    The Wilson interval and the McNemar test treat the runs as independent; they come from a
+    few trained networks on shared starts, so both are conditional on those networks.
+    """
+    from lfdbook.nav.stats import mcnemar_exact
+
+    runs = list(runs)
+    if not runs:
+        raise ValueError("runs is empty")
     out: dict = {"groups": {}, "tests": {}}
     for space in SPACES:
         for method in METHODS:
             group = [r for r in runs if r["method"] == method and r["space"] == space]
-            if not group:
-                continue
-            hits = np.array([r["collided"] for r in group])
-            seeds = sorted({r["seed"] for r in group})
-            per_seed = [float(np.mean([r["collided"] for r in group if r["seed"] == s]))
-                        for s in seeds]
-            lo, hi = wilson_interval(int(hits.sum()), len(hits))
-            sides = [r["side"] for r in group]
-            out["groups"][(method, space)] = {
-                "n": len(group), "collisions": int(hits.sum()), "rate": float(hits.mean()),
-                "wilson": (lo, hi), "per_seed_rate": per_seed, "seeds": seeds,
-                "max_penetration": float(max(r["max_penetration"] for r in group)),
-                "min_clearance": float(min(r["min_clearance"] for r in group)),
-                "table_contacts": int(sum(r["table_contact"] for r in group)),
-                "button_distance": float(np.mean([r["button_distance"] for r in group])),
-                "per_seed_button_distance": [float(np.mean(
-                    [r["button_distance"] for r in group if r["seed"] == s])) for s in seeds],
-                "reached": int(sum(r["reached"] for r in group)),
-                "pressed": int(sum(r["pressed"] for r in group)),
-                "sides": {s: sides.count(s) for s in ("left", "right", "through")}}
-        key_a, key_b = ("CNEP", space), ("CNMP", space)
-        if key_a in out["groups"] and key_b in out["groups"]:
-            pairs = {}
+            if group:
+                out["groups"][(method, space)] = _group_summary(group)
+        if ("CNEP", space) in out["groups"] and ("CNMP", space) in out["groups"]:
+            pairs: dict = {}
             for r in runs:
                 if r["space"] == space:
                     pairs.setdefault((r["seed"], r["start_index"]), {})[r["method"]] = (
                         r["collided"])
             both = [v for v in pairs.values() if "CNEP" in v and "CNMP" in v]
-            ga, gb = out["groups"][key_a], out["groups"][key_b]
-            out["tests"][space] = {
-                "mcnemar": mcnemar_exact([v["CNEP"] for v in both], [v["CNMP"] for v in both]),
-                "fisher_p": fisher_one_sided(ga["collisions"], ga["n"], gb["collisions"],
-                                             gb["n"])}
+            mc = mcnemar_exact([v["CNMP"] for v in both], [v["CNEP"] for v in both],
+                               alternative="greater")
+            out["tests"][space] = {"mcnemar": {"cnmp_only": mc.a_only, "cnep_only": mc.b_only,
+                                               "n_pairs": mc.n, "p": mc.pvalue}}
     return out
 
 
-def claim_holds(summary: dict, *, free_rate: float = 0.95, alpha: float = 0.05) -> bool:
+def claim_holds(summary: dict, *, free_rate: float = FREE_RATE, press_rate: float = PRESS_RATE,
+                alpha: float = ALPHA) -> bool:
     """The thesis' claim, measured: in both spaces CNEP is collision-free in at least
-    ``free_rate`` of the runs and CNMP collides significantly more often (McNemar p < alpha)."""
+    ``free_rate`` of the runs, presses the button in at least ``press_rate`` of them (a CNEP
+    that avoids the box by never getting to the button does not count), and CNMP collides
+    significantly more often (McNemar p < alpha).  Rates are pooled over seeds and starts."""
     for space in SPACES:
         g = summary["groups"].get(("CNEP", space))
         test = summary["tests"].get(space)
         if g is None or test is None:
             return False
-        if 1.0 - g["rate"] < free_rate or test["mcnemar"]["p"] >= alpha:
+        if (1.0 - g["rate"] < free_rate or g["pressed"] / g["n"] < press_rate
+                or test["mcnemar"]["p"] >= alpha):
             return False
     return True
+
+
+def expert_side_table(runs) -> dict:
+    """Per (space, seed) of the CNEP runs: a ``(N_EXPERTS, 3)`` count table, rows the argmax
+    expert, columns the side passed (``"left"``, ``"right"``, ``"through"``)."""
+    cols = ("left", "right", "through")
+    out: dict = {}
+    for r in runs:
+        if r["method"] != "CNEP":
+            continue
+        table = out.setdefault((r["space"], r["seed"]), np.zeros((N_EXPERTS, 3), int))
+        table[r["expert"], cols.index(r["side"])] += 1
+    return out
+
+
+def one_expert_per_side(table) -> bool:
+    """Whether a :func:`expert_side_table` table pairs experts and sides one to one: every
+    expert is used, never passes through the box, always passes the same side, and no two
+    experts share a side."""
+    t = np.asarray(table)
+    if t.ndim != 2 or t.shape[1] != 3:
+        raise ValueError(f"table must have shape (K, 3), got {t.shape}")
+    if (t[:, 2] > 0).any() or (t.sum(axis=1) == 0).any():
+        return False
+    sides = [(row > 0).nonzero()[0] for row in t[:, :2]]
+    return all(len(x) == 1 for x in sides) and len({int(x[0]) for x in sides}) == len(sides)
 
 
 def timed(fn, *args, **kwargs):

@@ -52,7 +52,7 @@ from IPython.display import display
 from matplotlib.patches import Circle, Rectangle
 
 import lfdbook
-from lfdbook import baxter, meshcat_scene
+from lfdbook import baxter, meshcat_scene, pid
 from lfdbook import baxter_obstacle as bo
 from lfdbook.profiles import get_profile
 from lfdbook.seeding import seed_everything
@@ -191,8 +191,9 @@ plt.show()
 # experts in use across a batch; the other makes each trajectory's gate confident. The experts
 # therefore specialise: each one explains *one* of the demonstrations. At prediction time
 # the expert with the larger gate probability answers alone ("winner takes all"), so the answer
-# is one of the two modes, never their blend. Near the midpoint the choice of side is close to
-# a coin toss; either side is fine, as long as the answer does not fall between them.
+# is one of the two modes, never their blend. Near the midpoint either side may win, and which
+# one wins more often depends on the trained network (the side counts below show a
+# seed-dependent bias); either side is fine, as long as the answer does not fall between them.
 #
 # ## Training
 #
@@ -206,10 +207,12 @@ plt.show()
 # (`bo.SCALE_FLOOR`), so IK noise is not inflated into a signal. The recipe is the author's
 # synthetic one (batches of 32, up to 10 observations and 10 targets), with Adam at 1e-3
 # instead of 3e-4.
-# CNEP draws one set of context times per batch, CNMP one per sample (04b explains why).
-# The learning rate decays along a half cosine to 5 % of its start. Trainings run in
-# one-thread worker processes and are cached under `build/cache/baxter_obstacle`, keyed by
-# everything that determines them.
+# CNEP draws one set of context times per batch, CNMP one per sample (04a explains why).
+# The learning rate decays along a half cosine to `bo.LR_FINAL_FRACTION` of its start.
+# Trainings run in one-thread worker processes and are cached under
+# `build/cache/baxter_obstacle`, keyed by a hash of everything that determines them: the
+# demonstrations, the normalisation floors, the network's configuration (sizes, phase, expert
+# count, CNEP's loss weights), the recipe, the schedule, the iterations and the seed.
 
 # %%
 models, train_s = bo.timed(bo.train_models, cfg["seeds"], n_iters=cfg["n_iters"],
@@ -218,6 +221,7 @@ n_par = {m: sum(p.numel() for p in models[m, "joint", cfg["seeds"][0]].parameter
          for m in bo.METHODS}
 print(f"parameters: CNMP {n_par['CNMP']} (query width {bo.matched_cnmp_width()}), "
       f"CNEP {n_par['CNEP']}")
+print(f"learning rate {bo.RECIPE['lr']} decaying to {bo.LR_FINAL_FRACTION:.0%} of it")
 print(f"{len(models)} networks trained or loaded in {train_s:.1f} s "
       f"({cfg['processes']} worker process(es))")
 print("check: parameter counts within 1 %:",
@@ -237,9 +241,13 @@ print("check: parameter counts within 1 %:",
 # conditioning point, with a decay so that the correction fades out. `lfdbook.pid` does this in
 # two steps. First, the offset at the via point is added to the prediction with a triangular
 # weight that falls to zero within `decay_steps` steps. Second, a feed-forward PID follower
-# tracks the bent reference from the robot's actual start. Afterwards a Cartesian trajectory
-# becomes joints through IK, warm-started at the start joints; a joint trajectory is executed
-# as it is (clipped to the joint limits).
+# tracks the bent reference from the robot's actual start. Here the robot starts exactly at
+# the conditioning point, which is also where the bent reference starts, so the follower's
+# error is zero throughout and it reproduces the reference (the check below prints the
+# largest difference): only the via-point blend changes the prediction. The follower matters
+# when the robot starts elsewhere. Afterwards a Cartesian trajectory becomes joints through
+# IK, warm-started at the start joints; a joint trajectory is executed as it is (clipped to
+# the joint limits).
 #
 # The figure shows one such step for the first start below: the prediction's lateral
 # coordinate, the executed one, and the start they must pass through.
@@ -254,6 +262,14 @@ executed = example["path"]
 print(f"PID settings {bo.PID}; the executed path starts "
       f"{np.linalg.norm(executed[0] - starts[0]) * 1000:.2f} mm from the start, the raw "
       f"prediction {np.linalg.norm(example['prediction'][0, :3] - starts[0]) * 1000:.2f} mm")
+_, pose0 = bo.start_state(starts[0])
+bent = pid.via_point_reference(example["prediction"], demos.t, [0.0], pose0[None],
+                               bo.PID["decay_steps"])
+followed = pid.pid_via_points(example["prediction"], demos.t, [0.0], pose0[None], x0=pose0,
+                              **bo.PID)
+print(f"check: the PID follower reproduces the bent reference (largest difference "
+      f"{np.abs(followed - bent).max():.1e}):", np.abs(followed - bent).max() < 1e-9)
+print(f"largest IK position error along this executed path: {example['ik_error'] * 1000:.3f} mm")
 fig, ax = plt.subplots(figsize=(8, 2.8))
 ax.plot(demos.t, example["prediction"][:, 1], label="CNEP prediction (y)")
 ax.plot(demos.t, executed[:, 1], "--", label="after PID and IK (FK of the executed joints)")
@@ -277,7 +293,19 @@ plt.show()
 # position lies within 3 cm of the press target (the button's radius is 3.5 cm). Its **side**
 # is where it passes while its x lies within the box's extent.
 #
+# The arm is replayed kinematically: nothing stops it at the box. A rollout that drives
+# through the box carries on and may still press the button afterwards, which a real arm
+# could not. So the press counts of a model that collides (the CNMP, in the table below)
+# overstate what it would achieve; they are only meaningful together with the collision
+# counts.
+#
 # ## Many starts, both spaces, both models
+#
+# The table pools every training seed and start of a model and space. The Wilson intervals
+# and the McNemar test treat these runs as independent, but they come from a few trained
+# networks (one per seed) conditioned on the same starts: the intervals and p-values are
+# conditional on those networks and say nothing about the spread between training runs. The
+# per-seed rates printed after the table show that spread.
 
 # %%
 eval_start = time.perf_counter()
@@ -287,18 +315,51 @@ for (method, space, seed), model in models.items():
 summary = bo.summarise(runs)
 print(f"{len(runs)} rollouts executed and measured in {time.perf_counter() - eval_start:.1f} s")
 print(f"{'space':9s} {'model':5s} {'collided':>9s} {'rate':>6s} {'Wilson 95% CI':>15s} "
-      f"{'min clear cm':>12s} {'table':>5s} {'button mm':>9s} {'pressed':>8s}  sides L/R/through")
+      f"{'worst clear cm':>14s} {'table':>5s} {'button mm':>9s} {'reached':>8s} {'pressed':>8s}"
+      f"  sides L/R/through")
 for (method, space), g in summary["groups"].items():
     lo, hi = g["wilson"]
     print(f"{space:9s} {method:5s} {g['collisions']:4d}/{g['n']:<4d} {g['rate']:6.2f} "
-          f"[{lo:5.2f}, {hi:5.2f}]   {g['min_clearance'] * 100:12.1f} {g['table_contacts']:5d} "
-          f"{g['button_distance'] * 1000:9.1f} {g['pressed']:4d}/{g['n']:<3d}  "
+          f"[{lo:5.2f}, {hi:5.2f}]   {g['worst_clearance'] * 100:14.1f} "
+          f"{g['table_contacts']:5d} {g['button_distance'] * 1000:9.1f} "
+          f"{g['reached']:4d}/{g['n']:<3d} {g['pressed']:4d}/{g['n']:<3d}  "
           f"{g['sides']['left']}/{g['sides']['right']}/{g['sides']['through']}")
+print("(pressed counts of colliding rollouts: the replay is kinematic, see above)")
+print("per training seed", list(cfg["seeds"]), "(collision rate; reached; pressed; share left):")
+for (method, space), g in summary["groups"].items():
+    print(f"  {space:9s} {method:5s} {np.round(g['per_seed_rate'], 2).tolist()}; "
+          f"{np.round(g['per_seed_reached'], 2).tolist()}; "
+          f"{np.round(g['per_seed_pressed'], 2).tolist()}; "
+          f"{np.round(g['per_seed_left'], 2).tolist()}")
 for space, test in summary["tests"].items():
     mc = test["mcnemar"]
-    print(f"{space}: paired over (seed, start): CNMP-only collisions {mc['b_only']}, CNEP-only "
-          f"{mc['a_only']}; exact McNemar one-sided p = {mc['p']:.2g}; Fisher exact on the "
-          f"counts p = {test['fisher_p']:.2g}")
+    print(f"{space}: {mc['n_pairs']} pairs (seed, start): CNMP-only collisions "
+          f"{mc['cnmp_only']}, CNEP-only {mc['cnep_only']}; exact McNemar one-sided "
+          f"p = {mc['p']:.2g}")
+max_ik = max(g["max_ik_error"] for (_, space), g in summary["groups"].items()
+             if space == "cartesian")
+print(f"largest IK position error over all executed Cartesian paths: {max_ik * 1000:.2f} mm")
+
+# %% [markdown]
+# Which expert goes which way? For every CNEP, the table below counts its runs by the
+# expert that answered (rows) and the side it passed (columns). Two rollouts from the two
+# demonstrated starts are added to the evaluation runs, so that both experts get a chance to
+# answer. If each expert has learned one way round, every expert row has a single non-zero
+# entry, the two rows different sides, and nothing passes through.
+
+# %%
+demo_start_runs = [r for (method, space, seed), model in models.items() if method == "CNEP"
+                   for r in bo.evaluate(model, method, space, demos.starts, seed=seed)]
+tables = bo.expert_side_table(runs + demo_start_runs)
+one_to_one = {key: bo.one_expert_per_side(t) for key, t in tables.items()}
+for (space, seed), t in sorted(tables.items()):
+    print(f"{space:9s} seed {seed}: " + "; ".join(
+        f"expert {k}: L {row[0]:2d} R {row[1]:2d} through {row[2]:2d}"
+        for k, row in enumerate(t)) + f"  -> one to one: {one_to_one[space, seed]}")
+print("check: every CNEP pairs its two experts with the two sides one to one:",
+      all(one_to_one.values()))
+if PROFILE == "full":
+    assert all(one_to_one.values())
 
 # %% [markdown]
 # ## Figure 4.11, measured
@@ -332,7 +393,8 @@ plt.tight_layout()
 plt.show()
 
 # %% [markdown]
-# Collision rates with their Wilson 95 % intervals (over all seeds and starts):
+# Collision rates with their Wilson 95 % intervals (over all seeds and starts, treated as
+# independent runs, so conditional on the trained networks):
 
 # %%
 fig, ax = plt.subplots(figsize=(7, 3))
@@ -352,7 +414,7 @@ plt.show()
 # %% [markdown]
 # ## What the gate sees
 #
-# The gate probability of CNEP's first expert as the start slides along y through the
+# The gate probability of CNEP's expert 0 as the start slides along y through the
 # midpoint, from 3 cm on one side to 3 cm on the other. The demonstrated starts lie at ±2 cm
 # (dotted). A confident gate jumps from one expert to the other; a gate near 0.5 leaves the
 # winner-take-all choice to small differences.
@@ -371,7 +433,7 @@ for space in bo.SPACES:
 for s in demos.starts[:, 1] - demos.midpoint[1]:
     ax.axvline(s * 100, color="k", ls=":", lw=0.8)
 ax.set_xlabel("start's y offset from the midpoint (cm)")
-ax.set_ylabel("gate probability of expert 1")
+ax.set_ylabel("gate probability of expert 0")
 ax.set_ylim(-0.02, 1.02)
 ax.legend(fontsize=8)
 plt.show()
@@ -380,20 +442,21 @@ print(f"{n_offsets} offsets evaluated for seed {seed0}")
 # %% [markdown]
 # ## In 3-D
 #
-# Two executed Cartesian-space rollouts of the first seed: the CNMP rollout that goes
-# deepest into the box, then the CNEP rollout that keeps the most clearance. The scenes show
+# Two executed Cartesian-space rollouts of the first seed from the same start: the start
+# from which the CNMP goes deepest into the box, first the CNMP's rollout, then the CNEP's.
+# The scenes show
 # the robot's collision shapes, the very geoms that MuJoCo checks against the box (drag to
 # orbit, scroll to zoom; *Controls → Animations* replays).
 
 # %%
-def pick(method, key, reverse):
-    group = [r for r in runs if r["method"] == method and r["space"] == "cartesian"
-             and r["seed"] == seed0]
-    return sorted(group, key=lambda r: r[key], reverse=reverse)[0]
+def cartesian_runs(method):
+    return {r["start_index"]: r for r in runs if r["method"] == method
+            and r["space"] == "cartesian" and r["seed"] == seed0}
 
 
-shown = {"CNMP": pick("CNMP", "max_penetration", True),
-         "CNEP": pick("CNEP", "min_clearance", True)}
+cnmp_runs, cnep_runs = cartesian_runs("CNMP"), cartesian_runs("CNEP")
+worst = max(cnmp_runs, key=lambda i: cnmp_runs[i]["max_penetration"])
+shown = {"CNMP": cnmp_runs[worst], "CNEP": cnep_runs[worst]}
 for method, r in shown.items():
     frames = b.qpos_path(r["joints"], bo.GRIPPER)[::4]
     outcome = (f"hits the box ({r['max_penetration'] * 100:.1f} cm deep)" if r["collided"]
@@ -409,24 +472,40 @@ for method, r in shown.items():
 #
 # Thesis Figures 4.11 and 4.12 claim that, conditioned between the two demonstrations, CNMP
 # trajectories collide with the obstacle while CNEP trajectories avoid it, in Cartesian and
-# in joint space. We measure it as follows. CNEP must be collision-free in at least 95 % of
-# the rollouts in both spaces. CNMP must collide significantly more often: an exact one-sided
-# McNemar test, paired over (training seed, start), with p < 0.05 in each space. The smoke
-# profile trains for a few dozen iterations only, so there the claim is not expected to hold.
+# in joint space. We measure it as follows, in each space, on the runs pooled over training
+# seeds and starts. CNEP must be collision-free in at least 95 % of them (`bo.FREE_RATE`). It
+# must also get to the button: press it in at least 90 % of the runs (`bo.PRESS_RATE`), so
+# that a CNEP which avoids the box by going nowhere near the button does not pass. CNMP must
+# collide significantly more often: an exact one-sided McNemar test, paired over (training
+# seed, start), with p < 0.05. The stricter reach criterion (final grip site within 3 cm of
+# the press target) is printed next to it but not required: a joint-space prediction that
+# is slightly off in each joint ends a centimetre or two from the target and may still press
+# the button. The pooled rates can hide a weaker seed; the per-seed rates printed above show
+# whether one misses a threshold. The smoke profile trains for a few dozen iterations only,
+# so there the claim is not expected to hold. The quick profile trains one seed for half the
+# full profile's iterations; a joint-space CNEP trained that briefly may still end short of
+# the button, in which case the press check, and with it the claim, fails there.
 
 # %%
 claim = bo.claim_holds(summary)
 for space in bo.SPACES:
     cnep, cnmp = summary["groups"]["CNEP", space], summary["groups"]["CNMP", space]
     p = summary["tests"][space]["mcnemar"]["p"]
-    print(f"check ({space}): CNEP collision-free in >= 95 % of runs: {1 - cnep['rate'] >= 0.95} "
-          f"({1 - cnep['rate']:.0%}); CNMP collides more often, McNemar p < 0.05: {p < 0.05} "
+    free, pressed, reached = (1 - cnep["rate"], cnep["pressed"] / cnep["n"],
+                              cnep["reached"] / cnep["n"])
+    print(f"check ({space}): CNEP collision-free in >= {bo.FREE_RATE:.0%} of the pooled runs: "
+          f"{free >= bo.FREE_RATE} ({free:.1%}; per seed "
+          f"{[f'{1 - r:.0%}' for r in cnep['per_seed_rate']]})")
+    print(f"check ({space}): CNEP presses the button in >= {bo.PRESS_RATE:.0%} of the pooled "
+          f"runs: {pressed >= bo.PRESS_RATE} ({cnep['pressed']}/{cnep['n']}; per seed "
+          f"{[f'{r:.0%}' for r in cnep['per_seed_pressed']]})")
+    print(f"check ({space}): CNMP collides more often, McNemar p < {bo.ALPHA}: {p < bo.ALPHA} "
           f"(CNMP {cnmp['rate']:.0%}, p = {p:.2g})")
-    print(f"check ({space}): CNEP ends within {bo.REACH_TOLERANCE * 100:.0f} cm of the press "
-          f"target in {cnep['reached']}/{cnep['n']} runs and presses the button in "
-          f"{cnep['pressed']}/{cnep['n']}; CNMP {cnmp['reached']}/{cnmp['n']} and "
-          f"{cnmp['pressed']}/{cnmp['n']}; CNEP passed left {cnep['sides']['left']}, "
-          f"right {cnep['sides']['right']}, through {cnep['sides']['through']}")
+    print(f"not required ({space}): CNEP ends within {bo.REACH_TOLERANCE * 100:.0f} cm of the "
+          f"press target in {cnep['reached']}/{cnep['n']} runs ({reached:.0%}, >= "
+          f"{bo.PRESS_RATE:.0%}: {reached >= bo.PRESS_RATE}); CNMP {cnmp['reached']}/"
+          f"{cnmp['n']}; CNEP passed left {cnep['sides']['left']}, right "
+          f"{cnep['sides']['right']}, through {cnep['sides']['through']}")
 print("check: the thesis' claim holds (both spaces):", claim)
 
 # %% [markdown]
@@ -439,16 +518,25 @@ if PROFILE == "full":
     from lfdbook.results import ExperimentResult, ResultRow
 
     out = Path(lfdbook.__file__).resolve().parent.parent / "results"
+    # rows averaged over training seeds: mean and std of the per-seed values, n = seeds;
+    # extremes over all runs: the value itself, n = runs
     rows = []
     for (method, space), g in summary["groups"].items():
         for metric, values in (("collision_rate", g["per_seed_rate"]),
+                               ("reached_rate", g["per_seed_reached"]),
+                               ("pressed_rate", g["per_seed_pressed"]),
+                               ("left_share", g["per_seed_left"]),
                                ("button_distance", g["per_seed_button_distance"])):
-            seed_row = ResultRow.over_seeds(method, space, metric, values)
-            rows.append(ResultRow(method, space, metric, seed_row.mean, seed_row.std, g["n"]))
-        rows.append(ResultRow(method, space, "min_clearance", g["min_clearance"], 0.0, g["n"]))
+            rows.append(ResultRow.over_seeds(method, space, metric, values))
+        rows.append(ResultRow(method, space, "worst_seed_collision_rate",
+                              max(g["per_seed_rate"]), 0.0, len(g["seeds"])))
+        rows.append(ResultRow(method, space, "worst_clearance", g["worst_clearance"], 0.0,
+                              g["n"]))
     for space, test in summary["tests"].items():
         rows.append(ResultRow("CNMP vs CNEP", space, "mcnemar_p", test["mcnemar"]["p"], 0.0,
-                              summary["groups"]["CNEP", space]["n"]))
+                              test["mcnemar"]["n_pairs"]))
+    rows.append(ResultRow("CNEP", "obstacle_midpoint_starts", "experts_one_to_one_sides",
+                          float(all(one_to_one.values())), 0.0, len(one_to_one)))
     rows.append(ResultRow("CNMP vs CNEP", "obstacle_midpoint_starts", "claim", float(claim),
                           0.0, 1))
     wall = time.perf_counter() - notebook_start
@@ -467,27 +555,37 @@ print(f"notebook wall time {time.perf_counter() - notebook_start:.1f} s (profile
 #   demonstrations pass the box on either side and press the button; both are collision-free,
 #   while their average, in joint or in Cartesian space, drives into the box.
 # * Conditioned on a start between the two demonstrated starts, a CNMP can only hedge: its
-#   mean lies between the modes. CNEP's gate hands the answer to one expert, and each expert
-#   has learned one way round.
+#   mean lies between the modes. CNEP's gate hands the answer to one expert. Whether each
+#   expert has learned one way round is checked by the expert-by-side table (asserted in the
+#   full profile).
 # * Every prediction goes through the PID via-point controller, so that it starts where the
 #   robot is. It is then executed (through IK for Cartesian predictions), and MuJoCo's own
 #   collision detection decides whether the arm touched the box.
 # * The printed table gives the measured collision rates with Wilson intervals, the sides CNEP
-#   chose, how close the gripper came to the box, and how close it ended to the button. The
-#   paired McNemar test compares the two models on the same starts and seeds. The last check
-#   says whether the thesis' claim holds in this profile.
+#   chose, how close the gripper came to the box, and how close it ended to the button, pooled
+#   over seeds and then per seed. The paired McNemar test compares the two models on the same
+#   starts and seeds; like the intervals, it is conditional on the few trained networks. The
+#   last check says whether the thesis' claim (collision-free and pressing the button, CNMP
+#   colliding more often) holds in this profile.
 #
 # ## Exercises
 #
 # 1. Condition on more than the start: add the demonstrated value at $t = 0.5$ of one side as a
 #    second observation. Does the CNMP then pass that side? Does it still average when the
 #    second observation lies on the box's centre line?
-# 2. Move the two starts further apart (`bo.START_HALF_GAP`) or closer together, retrain, and
-#    redraw the gate figure. How does the gate's transition from one expert to the other
-#    change?
+# 2. Move the two starts further apart or closer together, retrain, and redraw the gate
+#    figure. How does the gate's transition from one expert to the other change? The starts
+#    come from the first via point, which `bo.VIA_XYZ` fixed at import time, and the scene and
+#    the demonstrations are cached per process. So set, e.g.,
+#    `bo.START_HALF_GAP = 0.03; bo.VIA_XYZ = ((bo.START_X, 0.03, bo.START_Z),) + bo.VIA_XYZ[1:]`
+#    and then call `bo.scene.cache_clear(); bo.demonstrations.cache_clear()` before re-running
+#    the cells from "Two demonstrations" on (the training cache key includes the via points,
+#    so the networks are retrained).
 # 3. Read CNEP out as a mixture (`model.predict(..., mode="moe")`) instead of the argmax
 #    expert. What happens to the collision rate, and why?
 # 4. Set `bo.PID["decay_steps"]` to 2 and to 80. Where do the executed paths differ from the
 #    predictions, and can the PID step itself cause a collision?
-# 5. Make the box lower than the gripper's path height. Which of the two models now produces
-#    collision-free motions, and is the CNMP's answer then a sensible one?
+# 5. Make the box lower than the gripper's path height: set, e.g.,
+#    `bo.BOX_HALF = (0.05, 0.07, 0.05)`, call `bo.scene.cache_clear();
+#    bo.demonstrations.cache_clear()` and re-run from "The scene" on. Which of the two models
+#    now produces collision-free motions, and is the CNMP's answer then a sensible one?

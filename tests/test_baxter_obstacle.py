@@ -1,6 +1,8 @@
-"""Chapter 4c: the Baxter obstacle scene, its demonstrations, the rollout pipeline and the stats."""
+"""Chapter 4c: the Baxter obstacle scene, its demonstrations, the rollout pipeline, the summary
+and the committed full-profile results."""
 
-import math
+import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -8,6 +10,8 @@ import pytest
 from lfdbook import baxter
 from lfdbook import baxter_obstacle as bo
 from lfdbook.cnp import Prediction
+
+RESULTS = Path(__file__).resolve().parents[1] / "results" / "baxter_obstacle.json"
 
 
 @pytest.fixture(scope="module")
@@ -64,6 +68,11 @@ def test_rollout_pipeline_passes_a_demonstration_and_crashes_the_average(demos, 
     # the PID step makes the executed path start at the conditioning point
     assert np.linalg.norm(good["path"][0] - start) < 2e-3
     assert good["joints"].shape == (bo.N_STEPS, 7)
+    # the IK error of an executed Cartesian path is kept (joint space has no IK)
+    if space == "cartesian":
+        assert 0.0 <= good["ik_error"] < 1e-3
+    else:
+        assert np.isnan(good["ik_error"])
 
 
 def test_a_briefly_trained_cnep_runs_through_the_pipeline(demos):
@@ -71,7 +80,28 @@ def test_a_briefly_trained_cnep_runs_through_the_pipeline(demos):
     runs = bo.evaluate(model, "CNEP", "joint", bo.conditioning_starts(1, 0), seed=0)
     assert runs[0]["expert"] in (0, 1) and np.isclose(runs[0]["gate"].sum(), 1.0)
     s = bo.summarise(runs + [dict(runs[0], method="CNMP", collided=True)])
-    assert s["tests"]["joint"]["mcnemar"]["b_only"] == int(not runs[0]["collided"])
+    mc = s["tests"]["joint"]["mcnemar"]
+    assert mc["cnmp_only"] == int(not runs[0]["collided"]) and mc["cnep_only"] == 0
+    assert mc["n_pairs"] == 1
+    g = s["groups"]["CNEP", "joint"]
+    assert g["n"] == 1 and g["per_seed_rate"] == [float(runs[0]["collided"])]
+    assert g["reached"] == int(runs[0]["reached"]) and np.isnan(g["max_ik_error"])
+
+
+def test_the_cache_key_covers_the_network_and_the_normalisation(demos, monkeypatch):
+    from lfdbook.nav.learning import spec_key
+
+    spec = bo.training_spec("CNEP", "joint", n_iters=100, seed=0)
+    assert spec["model"] == bo.make_model("CNEP").config()
+    assert spec["model"]["n_experts"] == bo.N_EXPERTS and "loss_weights" in spec["model"]
+    assert spec["schedule"] == {"cosine": bo.LR_FINAL_FRACTION}
+    key = spec_key(spec)
+    monkeypatch.setitem(bo.SCALE_FLOOR, "joint", np.full(7, 0.03))
+    assert spec_key(bo.training_spec("CNEP", "joint", n_iters=100, seed=0)) != key
+    monkeypatch.setattr(bo, "N_EXPERTS", 3)
+    assert bo.training_spec("CNEP", "joint", n_iters=100, seed=0)["model"]["n_experts"] == 3
+    monkeypatch.setattr(bo, "LR_FINAL_FRACTION", 0.1)
+    assert bo.training_spec("CNMP", "joint", n_iters=100, seed=0)["schedule"]["cosine"] == 0.1
 
 
 def test_models_are_parameter_matched():
@@ -79,21 +109,34 @@ def test_models_are_parameter_matched():
     assert abs(n["CNMP"] - n["CNEP"]) / n["CNEP"] < 0.01
 
 
-def test_statistics_match_hand_values():
-    lo, hi = bo.wilson_interval(0, 20)
-    assert lo == 0.0 and math.isclose(hi, 0.1611, abs_tol=1e-4)
-    lo, hi = bo.wilson_interval(10, 20)
-    assert math.isclose(lo + hi, 1.0, abs_tol=1e-12)
-    res = bo.mcnemar_exact(np.zeros(10, bool), np.ones(10, bool))
-    assert (res["b_only"], res["a_only"]) == (10, 0) and math.isclose(res["p"], 0.5**10)
-    assert bo.mcnemar_exact([True, False], [True, False])["p"] == 1.0
-    assert bo.fisher_one_sided(0, 20, 20, 20) < 1e-10
-    assert bo.fisher_one_sided(5, 20, 5, 20) > 0.5
+def _run(method, seed, start, collided, *, expert=0, side="left", pressed=True):
+    return {"method": method, "space": "joint", "seed": seed, "start_index": start,
+            "collided": collided, "max_penetration": 0.01 * collided, "min_clearance": 0.02,
+            "table_contact": False, "button_distance": 0.01, "reached": pressed,
+            "pressed": pressed, "side": side, "ik_error": float("nan"), "expert": expert}
 
 
-def test_claim_needs_both_spaces_and_a_significant_difference():
-    def group(rate):
-        return {"rate": rate}
+def test_summary_pairs_runs_by_seed_and_start_and_counts_per_seed():
+    # seed 0: CNMP collides on starts 0-2, CNEP on start 2; seed 1: CNMP on 0-3, CNEP never
+    runs = [_run("CNMP", s, i, i < 3 + s) for s in (0, 1) for i in range(5)]
+    runs += [_run("CNEP", s, i, s == 0 and i == 2, pressed=i > 0) for s in (0, 1)
+             for i in range(5)]
+    out = bo.summarise(runs)
+    mc = out["tests"]["joint"]["mcnemar"]
+    assert (mc["cnmp_only"], mc["cnep_only"], mc["n_pairs"]) == (6, 0, 10)
+    assert np.isclose(mc["p"], 0.5 ** 6)
+    g = out["groups"]["CNEP", "joint"]
+    assert g["per_seed_rate"] == [0.2, 0.0] and g["collisions"] == 1 and g["rate"] == 0.1
+    assert g["pressed"] == 8 and g["per_seed_pressed"] == [0.8, 0.8]
+    assert g["worst_clearance"] == 0.02 and g["seeds"] == [0, 1]
+    assert out["groups"]["CNMP", "joint"]["per_seed_rate"] == [0.6, 0.8]
+    with pytest.raises(ValueError, match="runs"):
+        bo.summarise([])
+
+
+def test_claim_needs_collision_free_pressing_cnep_and_a_significant_difference():
+    def group(rate, pressed=20):
+        return {"rate": rate, "pressed": pressed, "n": 20}
 
     def test(p):
         return {"mcnemar": {"p": p}}
@@ -106,7 +149,47 @@ def test_claim_needs_both_spaces_and_a_significant_difference():
     crashing = {"groups": {**good["groups"], ("CNEP", "cartesian"): group(0.1)},
                 "tests": good["tests"]}
     assert not bo.claim_holds(crashing)
+    # a CNEP that avoids the box but does not get to the button (17/20 < 90 %) fails
+    lost = {"groups": {**good["groups"], ("CNEP", "joint"): group(0.0, pressed=17)},
+            "tests": good["tests"]}
+    assert not bo.claim_holds(lost)
+    assert bo.claim_holds({**lost, "groups": {**lost["groups"],
+                                              ("CNEP", "joint"): group(0.0, pressed=18)}})
     assert not bo.claim_holds({"groups": {}, "tests": {}})
+
+
+def test_expert_side_table_and_the_one_to_one_check():
+    runs = [_run("CNEP", 0, i, False, expert=i % 2, side=("left", "right")[i % 2])
+            for i in range(6)] + [_run("CNMP", 0, 0, True, side="through")]
+    table = bo.expert_side_table(runs)[("joint", 0)]
+    assert table.tolist() == [[3, 0, 0], [0, 3, 0]]
+    assert bo.one_expert_per_side(table)
+    assert not bo.one_expert_per_side([[3, 0, 0], [1, 3, 0]])  # expert 1 goes both ways
+    assert not bo.one_expert_per_side([[3, 0, 0], [2, 0, 0]])  # both experts go left
+    assert not bo.one_expert_per_side([[3, 0, 0], [0, 0, 0]])  # expert 1 never answers
+    assert not bo.one_expert_per_side([[3, 0, 1], [0, 3, 0]])  # a run passes through
+    with pytest.raises(ValueError, match="table"):
+        bo.one_expert_per_side(np.zeros(3))
+
+
+def test_committed_full_results_show_the_effect():
+    """The committed full-profile run (3 seeds x 20 starts per model and space) reproduces the
+    claim: CNEP collides in at most 5 % of the runs in each space, and on every seed in at
+    most 10 %; CNMP in at least half of them; the claim row is 1."""
+    data = json.loads(RESULTS.read_text())
+    assert data["experiment"] == "baxter_obstacle" and data["profile"] == "full"
+    rows = {(r["method"], r["dataset"], r["metric"]): r for r in data["rows"]}
+    assert rows["CNMP vs CNEP", "obstacle_midpoint_starts", "claim"]["mean"] == 1.0
+    for space in bo.SPACES:
+        cnep = rows["CNEP", space, "collision_rate"]
+        assert cnep["n"] == len(data["seeds"]) == 3
+        assert cnep["mean"] <= 0.05
+        assert rows["CNEP", space, "worst_seed_collision_rate"]["mean"] <= 0.10
+        assert rows["CNEP", space, "pressed_rate"]["mean"] >= bo.PRESS_RATE
+        assert rows["CNMP", space, "collision_rate"]["mean"] >= 0.5
+        assert rows["CNMP vs CNEP", space, "mcnemar_p"]["mean"] < bo.ALPHA
+        assert rows["CNMP", space, "worst_clearance"]["mean"] < 0
+    assert rows["CNEP", "obstacle_midpoint_starts", "experts_one_to_one_sides"]["mean"] == 1.0
 
 
 def test_sides_and_quaternion_signs():
@@ -138,10 +221,10 @@ def test_bad_inputs_raise_clear_errors(demos):
         bo.predict(bo.make_model("CNMP"), "joint", np.zeros(6))
     with pytest.raises(ValueError, match="starts"):
         bo.evaluate(bo.make_model("CNMP"), "CNMP", "joint", np.zeros((2, 2)))
-    with pytest.raises(ValueError, match="k must"):
-        bo.wilson_interval(5, 4)
-    with pytest.raises(ValueError, match="equal-length"):
-        bo.mcnemar_exact([True], [True, False])
+    with pytest.raises(TypeError, match="CNEP model"):
+        bo.evaluate(bo.make_model("CNMP"), "CNEP", "joint", np.zeros((2, 3)))
+    with pytest.raises(ValueError, match="method"):
+        bo.evaluate(bo.make_model("CNMP"), "GMM", "joint", np.zeros((2, 3)))
     with pytest.raises(ValueError, match="path"):
         bo.side_of(np.zeros(5))
     with pytest.raises(ValueError, match="PROFILE"):
@@ -157,3 +240,25 @@ def test_profiles_meet_the_protocol():
     starts = bo.conditioning_starts(20, 0)
     assert np.abs(starts - bo.demonstrations().midpoint).max() <= 0.01
     assert np.array_equal(starts, bo.conditioning_starts(20, 0))
+
+
+#: The effect regression: Cartesian space only, one seed, 3000 instead of 12000 iterations,
+#: 10 starts.  Measured on this 2-core machine with seeds 0, 1 and 2 at this budget: CNEP
+#: collided in 0/10 runs for every seed (passing left or right, never through), CNMP in 10/10
+#: for every seed (always through); about 20 s for both trainings and the 20 rollouts.
+EFFECT_ITERS, EFFECT_SEED, EFFECT_STARTS = 3000, 0, 10
+
+
+def test_effect_cnep_passes_the_box_where_cnmp_hits_it():
+    starts = bo.conditioning_starts(EFFECT_STARTS, 0)
+    runs = []
+    for method in bo.METHODS:
+        model = bo.train_model(method, "cartesian", n_iters=EFFECT_ITERS, seed=EFFECT_SEED,
+                               cache_dir=None)
+        runs += bo.evaluate(model, method, "cartesian", starts, seed=EFFECT_SEED)
+    s = bo.summarise(runs)
+    cnep, cnmp = s["groups"]["CNEP", "cartesian"], s["groups"]["CNMP", "cartesian"]
+    assert cnep["collisions"] <= 1, cnep["collisions"]
+    assert cnep["sides"]["through"] == 0, cnep["sides"]
+    assert cnmp["collisions"] >= 8, cnmp["collisions"]
+    assert s["tests"]["cartesian"]["mcnemar"]["p"] < 0.05

@@ -53,7 +53,7 @@ from lfdbook.demos import Demonstrations
 from lfdbook.nav import global_controller as gc
 from lfdbook.nav.demonstrations import global_context
 from lfdbook.nav.learning import cached_model
-from lfdbook.nav.stats import paired_wilcoxon
+from lfdbook.nav.stats import mcnemar_exact, paired_wilcoxon
 from lfdbook.nav.world import Scenario, ScenarioConfig, random_scenario
 from lfdbook.seeding import check_seed, seed_everything
 
@@ -331,13 +331,11 @@ def paired_tests(a: Mapping[str, np.ndarray], b: Mapping[str, np.ndarray]) -> di
     * ``closest_distance`` (and ``nearest_mode_error`` when both have it): the Wilcoxon
       signed-rank test (two-sided, ``scipy.stats.wilcoxon``); effect: mean of ``a - b``;
     * ``through_ped``: the exact McNemar test on the discordant scenes (a two-sided binomial
-      test of ``n_ab`` successes in ``n_ab + n_ba``, ``scipy.stats.binomtest``); effect:
-      difference of the rates.
+      test of ``n_ab`` successes in ``n_ab + n_ba``, :func:`lfdbook.nav.stats.mcnemar_exact`);
+      effect: difference of the rates.
 
     Returns ``{metric: {"test", "statistic", "pvalue", "effect", "a", "b"}}``.
     """
-    from scipy import stats
-
     if not isinstance(a, Mapping) or not isinstance(b, Mapping):
         raise TypeError("a and b must be per-scene score mappings (evaluate_plans)")
     out = {}
@@ -354,10 +352,10 @@ def paired_tests(a: Mapping[str, np.ndarray], b: Mapping[str, np.ndarray]) -> di
     ta, tb = np.asarray(a["through_ped"]) > 0, np.asarray(b["through_ped"]) > 0
     if ta.shape != tb.shape:
         raise ValueError("through_ped: a and b score different numbers of scenes")
-    n_ab, n_ba = int(np.sum(ta & ~tb)), int(np.sum(~ta & tb))
-    p = 1.0 if n_ab + n_ba == 0 else float(stats.binomtest(n_ab, n_ab + n_ba, 0.5).pvalue)
+    mc = mcnemar_exact(ta, tb)  # two-sided
+    n_ab, n_ba = mc.a_only, mc.b_only
     out["through_ped"] = {"test": "mcnemar_exact", "statistic": float(min(n_ab, n_ba)),
-                          "pvalue": p, "effect": float(ta.mean() - tb.mean()),
+                          "pvalue": mc.pvalue, "effect": float(ta.mean() - tb.mean()),
                           "a": float(ta.mean()), "b": float(tb.mean()),
                           "discordant": (n_ab, n_ba)}
     return out

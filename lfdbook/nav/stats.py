@@ -4,7 +4,9 @@ The thesis compares closest distances and zone intrusions with a t-test and a z-
 confidence level of 0.95 but does not say which variants.  The book uses Welch's t-test (no
 equal-variance assumption) for continuous per-episode metrics and a pooled two-proportion z-test
 for rates such as success or "episode with an intrusion", and always reports an effect size next
-to the p-value.
+to the p-value.  Paired outcomes (two methods on the same scenes or starts) use the Wilcoxon
+signed-rank test (:func:`paired_wilcoxon`) or, for yes/no outcomes, the exact McNemar test
+(:func:`mcnemar_exact`); a single rate gets a Wilson score interval (:func:`wilson_interval`).
 """
 
 from __future__ import annotations
@@ -17,8 +19,8 @@ from scipy import stats
 
 from lfdbook._validation import as_array, check_layout, check_positive_int, numeric_array
 
-__all__ = ["PairedTest", "TwoProportionZTest", "WelchTTest", "paired_wilcoxon",
-           "two_proportion_z_test", "welch_t_test"]
+__all__ = ["McNemarTest", "PairedTest", "TwoProportionZTest", "WelchTTest", "mcnemar_exact",
+           "paired_wilcoxon", "two_proportion_z_test", "welch_t_test", "wilson_interval"]
 
 
 @dataclass(frozen=True)
@@ -193,3 +195,123 @@ def paired_wilcoxon(a, b) -> PairedTest:
     res = stats.wilcoxon(d, zero_method="wilcox", alternative="two-sided")
     return PairedTest(float(res.statistic), float(res.pvalue), int(d.size), nonzero,
                       float(d.mean()), float(np.median(d)))
+
+
+#: The alternatives :func:`mcnemar_exact` accepts (those of ``scipy.stats.binomtest``).
+ALTERNATIVES = ("two-sided", "greater", "less")
+
+
+@dataclass(frozen=True)
+class McNemarTest:
+    """Result of :func:`mcnemar_exact`.
+
+    Attributes
+    ----------
+    a_only, b_only : int
+        Discordant pairs: the event happened for ``a`` but not ``b``, and the other way round.
+    n : int
+        Number of pairs (concordant ones included).
+    pvalue : float
+        Exact p-value of ``a_only`` successes in ``a_only + b_only`` fair coin flips (1.0 when
+        no pair is discordant).
+    alternative : str
+        ``"two-sided"``, ``"greater"`` (``a`` has the event more often) or ``"less"``.
+    """
+
+    a_only: int
+    b_only: int
+    n: int
+    pvalue: float
+    alternative: str
+
+    @property
+    def n_discordant(self) -> int:
+        """``a_only + b_only``."""
+        return self.a_only + self.b_only
+
+    def significant(self, alpha: float = 0.05) -> bool:
+        """Whether ``pvalue < alpha``."""
+        return bool(self.pvalue < alpha)
+
+
+def _paired_booleans(name: str, x) -> np.ndarray:
+    arr = np.asarray(x)
+    if arr.dtype == bool:
+        return arr
+    arr = numeric_array(name, x)
+    if arr.size and not np.isin(arr, (0, 1)).all():
+        raise ValueError(f"{name} must hold booleans (or 0/1), got values {np.unique(arr)[:5]}")
+    return arr.astype(bool)
+
+
+def mcnemar_exact(a, b, alternative: str = "two-sided") -> McNemarTest:
+    """Exact McNemar test of paired yes/no outcomes ``a[i]``, ``b[i]`` (the same pair ``i``).
+
+    Only the discordant pairs carry information: under the null hypothesis that the event is
+    as likely for ``a`` as for ``b``, each discordant pair is ``a``-only with probability 1/2.
+    The p-value is ``scipy.stats.binomtest(a_only, a_only + b_only, 0.5, alternative)``:
+    ``"greater"`` tests whether ``a`` has the event more often than ``b``, ``"less"`` whether
+    less often.  With no discordant pair the p-value is 1.0 (no evidence).
+
+    The test assumes independent pairs; pairs that share a trained network or a scene are not,
+    and the p-value is then conditional on those.
+
+    Parameters
+    ----------
+    a, b : array_like of bool (or 0/1), shape (n,)
+        The outcomes of the two methods, paired by position; ``n >= 1``.
+    alternative : {"two-sided", "greater", "less"}
+
+    Returns
+    -------
+    McNemarTest
+    """
+    if alternative not in ALTERNATIVES:
+        raise ValueError(f"alternative must be one of {ALTERNATIVES}, got {alternative!r}")
+    x, y = _paired_booleans("a", a), _paired_booleans("b", b)
+    check_layout("a", x.shape, ndim=1)
+    check_layout("b", y.shape, ndim=1)
+    if x.shape != y.shape:
+        raise ValueError(f"a and b must pair up (same shape), got {x.shape} and {y.shape}")
+    if x.size == 0:
+        raise ValueError("a and b are empty")
+    a_only, b_only = int(np.sum(x & ~y)), int(np.sum(~x & y))
+    n_disc = a_only + b_only
+    p = 1.0 if n_disc == 0 else float(
+        stats.binomtest(a_only, n_disc, 0.5, alternative=alternative).pvalue)
+    return McNemarTest(a_only, b_only, int(x.size), p, alternative)
+
+
+def wilson_interval(k, n, confidence: float = 0.95) -> tuple[float, float]:
+    """Wilson score interval of a proportion ``k / n`` (95 % by default).
+
+    With ``z`` the two-sided normal quantile of ``confidence`` and ``p = k / n`` the interval is
+    ``(p + z^2 / 2n ± z sqrt(p (1 - p) / n + z^2 / 4n^2)) / (1 + z^2 / n)``, clipped to [0, 1].
+    Unlike the normal (Wald) interval it stays informative at ``k = 0`` or ``k = n``.  It treats
+    the ``n`` trials as independent.
+
+    Parameters
+    ----------
+    k : int
+        Number of events, ``0 <= k <= n``.
+    n : int
+        Number of trials, ``>= 1``.
+    confidence : float
+        In (0, 1).
+
+    Returns
+    -------
+    (low, high) : tuple of float
+    """
+    n = check_positive_int("n", n)
+    k = check_positive_int("k", k, minimum=0)
+    if k > n:
+        raise ValueError(f"k ({k}) cannot exceed n ({n})")
+    if isinstance(confidence, bool) or not isinstance(confidence, int | float) or not (
+            0.0 < confidence < 1.0):
+        raise ValueError(f"confidence must be a number in (0, 1), got {confidence!r}")
+    z = float(stats.norm.ppf(0.5 + confidence / 2))
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
