@@ -33,10 +33,13 @@ def test_book_has_index_tour_and_report(smoke_book):
     assert len(re.findall(r'<img[^>]+src="[^"]*\.png"', tour)) >= 4
     assert tour.count('class="lfdbook-meshcat"') == 1
     report = (smoke_book / "report.html").read_text()
-    assert "not yet reproduced" in report and "Table 4.1" in report
+    assert "targets have a result so far" in report
+    assert "Table 4.1" in report and "Figures 4.11-4.12" in report and "Figures 4.13-4.16" in report
 
 
 @pytest.mark.parametrize("page,scenes", [("03c_local_controller", 1), ("03e_pipeline", 1),
+                                         ("04c_baxter_obstacle", 2),
+                                         ("04d_baxter_pick_place", 1),
                                          ("05b_adroit_hammer", 3), ("05c_ur10_bottle", 3)])
 def test_robot_chapters_show_their_3d_scenes(smoke_book, page, scenes):
     html = (smoke_book / "executed" / f"{page}.html").read_text()
