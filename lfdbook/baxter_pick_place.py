@@ -19,8 +19,12 @@ What this module holds (the notebook ``04d_baxter_pick_place`` walks through it)
   or the stem, the glass follows the gripper rigidly; when it opens the glass stays;
   :func:`placement` judges where it ended;
 - scripted demonstrations (:func:`demonstrate`, :func:`demonstrations`) executed through IK;
-- camera features (:class:`PCAFeatures`): PCA of rendered top-camera images, the stand-in for
-  the thesis' MobileNet-v2 features;
+- collision checks (:func:`penetrations`): MuJoCo's own contacts of arm, gripper and glass with
+  the table, the rack, the hooks and the occupiers; a run with a penetration beyond
+  :data:`CONTACT_TOL` fails;
+- camera features (:class:`PCAFeatures`): PCA of two crops of rendered top-camera images
+  (:func:`camera_view`: the glass's corner of the table and the rack), the stand-in for the
+  thesis' MobileNet-v2 features;
 - the CNEP training (:func:`train_cnep`, :data:`RECIPE`), the expert-to-scenario map
   (:func:`expert_map`) and the online controller (:func:`run_online`) with scene changes during
   a run (:func:`random_switch_schedule`, :func:`switch_latencies`).
@@ -33,7 +37,6 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -59,6 +62,9 @@ RACK_TOP = TABLE_TOP + 0.24
 RACK_FACE_X = RACK_CENTRE[0] - RACK_HALF[0]
 HOOK_Z = RACK_TOP - 0.02
 PLACE_Y = {"1": -0.40, "2": -0.20}
+#: How far a hook sticks out of the rack's face (short enough that the opening fingers, at the
+#: near side of a hanging glass's rim, stay clear of it).
+HOOK_LEN = 0.03
 #: A glass upside down (180 degrees about x).
 QUAT_FLIP = np.array([0.0, 1.0, 0.0, 0.0])
 QUAT_UP = np.array([1.0, 0.0, 0.0, 0.0])
@@ -179,25 +185,65 @@ def slerp(q0, q1, s) -> np.ndarray:
 
 #: The gripper pointing along world +x (horizontal), from the straight-down gripper.
 QUAT_SIDE = quat_mul(axis_angle_quat([0, 1, 0], -np.pi / 2), QUAT_DOWN)
+#: The stem grasp's orientation: from the side, tilted down by :data:`STEM_TILT` so that the
+#: wrist stays above the table (horizontal, it dipped 17 mm into it).
+STEM_TILT = np.deg2rad(20.0)
+QUAT_STEM = quat_mul(axis_angle_quat([0, 1, 0], -np.pi / 2 + STEM_TILT), QUAT_DOWN)
+#: The carried glass's centre passes this x on its way to the rack, in front of the hooks, so
+#: that it never sweeps through a hanging occupier; it turns towards the rack at the target's y.
+CARRY_X = 0.58
 #: Grip-site pose in the glass frame for each grasp (rim: from above at the near side of the
 #: rim, fingers across the wall; stem: from the side, fingers around the stem).
 GRASPS = {
     "rim": np.r_[-BOWL_R, 0.0, GLASS_H - 0.012,
                  quat_mul(QUAT_DOWN, axis_angle_quat([0, 0, 1], np.pi / 2))],
-    "stem": np.r_[0.0, 0.0, FOOT_H + 0.5 * STEM_H, QUAT_SIDE],
+    "stem": np.r_[0.0, 0.0, FOOT_H + 0.6 * STEM_H, QUAT_STEM],
 }
 #: Approach direction in the gripper frame (the tool's z axis): back off along -z.
 APPROACH = 0.09
+#: How far (m, in x and y; half in z) a demonstration's pre-grasp point may lie off the line of
+#: approach, so that the last part of every approach is a correction towards the glass.
+PRE_JITTER = 0.03
 
 
 # ----------------------------------------------------------------------------- the scene
 CAMERA = "top"
-#: Camera image size for the features (small: the features only need the layout).
-IMAGE_W, IMAGE_H = 96, 72
+#: Top-camera image size the features are cut from (the camera sees the whole table).
+IMAGE_W, IMAGE_H = 192, 144
+#: The two regions of that image the features look at, (row0, row1, col0, col1) in pixels:
+#: the table around the glass's start (every start position, with a margin: 22 cm square) and
+#: the rack with its four places.  A glass covers only a few pixels of the whole image, so a PCA
+#: of the whole image spends its components on the glass's flight across the table; cut out,
+#: where the glass stands decides the first region and which places are taken the second.
+CROP_GLASS = (26, 54, 95, 123)
+CROP_RACK = (62, 126, 74, 110)
 #: Geom groups hidden in the camera image: the robot's collision primitives (0) and meshes (1).
 #: The arm's pose is already in SM(t); hiding it keeps the arm from covering the rack and makes
 #: the image describe the scene (glass, rack, occupiers) only.
 CAMERA_HIDE = (0, 1)
+
+
+def view_regions() -> tuple[tuple[int, int, int, int], ...]:
+    """Where :func:`camera_view` puts the two crops in its canvas: the feature regions for
+    :class:`PCAFeatures` (``regions=view_regions()``)."""
+    gh, gw = CROP_GLASS[1] - CROP_GLASS[0], CROP_GLASS[3] - CROP_GLASS[2]
+    rh, rw = CROP_RACK[1] - CROP_RACK[0], CROP_RACK[3] - CROP_RACK[2]
+    return ((0, gh, 0, gw), (0, rh, gw, gw + rw))
+
+
+def camera_view(images) -> np.ndarray:
+    """The feature view of top-camera images ``(..., IMAGE_H, IMAGE_W, 3)``: the glass crop and
+    the rack crop side by side on one canvas (unused pixels 0), ``(..., H', W', 3)`` uint8."""
+    a = np.asarray(images)
+    if a.shape[-3:] != (IMAGE_H, IMAGE_W, 3):
+        raise ValueError(f"images must end in ({IMAGE_H}, {IMAGE_W}, 3), got {a.shape}")
+    (g, r) = view_regions()
+    out = np.zeros(a.shape[:-3] + (max(g[1], r[1]), r[3], 3), np.uint8)
+    out[..., g[0]:g[1], g[2]:g[3], :] = a[..., CROP_GLASS[0]:CROP_GLASS[1],
+                                          CROP_GLASS[2]:CROP_GLASS[3], :]
+    out[..., r[0]:r[1], r[2]:r[3], :] = a[..., CROP_RACK[0]:CROP_RACK[1],
+                                          CROP_RACK[2]:CROP_RACK[3], :]
+    return out
 GLASS_RGBA = (0.2, 0.45, 0.95, 1.0)
 OCCUPIER_RGBA = (0.95, 0.55, 0.1, 1.0)
 
@@ -211,7 +257,7 @@ def _add_glass(world, name: str, pos, rgba):
     for part, r, z0, h in (("foot", FOOT_R, 0.0, FOOT_H), ("stem", STEM_R, FOOT_H, STEM_H),
                            ("bowl", BOWL_R, FOOT_H + STEM_H, BOWL_H)):
         body.add_geom(name=f"{name}_{part}", type=cyl, size=[r, h / 2, 0],
-                      pos=[0, 0, z0 + h / 2], rgba=list(rgba), contype=0, conaffinity=0,
+                      pos=[0, 0, z0 + h / 2], rgba=list(rgba), contype=1, conaffinity=1,
                       group=2, mass=0.05)
     return body
 
@@ -229,8 +275,8 @@ def scene_spec():
                    pos=[RACK_CENTRE[0], RACK_CENTRE[1], TABLE_TOP + h],
                    rgba=[0.35, 0.38, 0.42, 1], contype=1, conaffinity=1, group=2)
     for num, y in PLACE_Y.items():
-        world.add_geom(name=f"hook{num}", type=cyl, size=[0.006, 0.025, 0],
-                       pos=[RACK_FACE_X - 0.025, y, HOOK_Z],
+        world.add_geom(name=f"hook{num}", type=cyl, size=[0.006, HOOK_LEN / 2, 0],
+                       pos=[RACK_FACE_X - HOOK_LEN / 2, y, HOOK_Z],
                        quat=list(axis_angle_quat([0, 1, 0], np.pi / 2)),
                        rgba=[0.2, 0.2, 0.22, 1], contype=1, conaffinity=1, group=2)
         # a marker on top for each put place
@@ -293,10 +339,13 @@ class PickPlaceScene:
 
     # -- camera --------------------------------------------------------------------------
     def render(self, qpos, width: int = IMAGE_W, height: int = IMAGE_H,
-               hide_groups=CAMERA_HIDE) -> np.ndarray:
-        """Top-camera images ``(T, H, W, 3)`` uint8 for qpos ``(T, nq)`` (or one ``(nq,)``)."""
+               hide_groups=None) -> np.ndarray:
+        """Top-camera images ``(T, H, W, 3)`` uint8 for qpos ``(T, nq)`` (or one ``(nq,)``);
+        ``hide_groups`` defaults to the module's :data:`CAMERA_HIDE` at call time."""
         import mujoco
 
+        if hide_groups is None:
+            hide_groups = CAMERA_HIDE
         qpos = np.asarray(qpos, float)
         single = qpos.ndim == 1
         qpos = np.atleast_2d(qpos)
@@ -429,6 +478,79 @@ def placement_success(glass_pose, released: bool, target: str, occupied) -> bool
     return bool(released) and placement(glass_pose) == target and target not in tuple(occupied)
 
 
+# ----------------------------------------------------------------------------- penetrations
+#: Penetration (m) that still counts as touching: resting contacts (a foot on the table, a rim on
+#: the rack) have distance 0 up to round-off, and the fingers' closing (modelled kinematically)
+#: may press a little into what they touch.  Anything deeper is a collision.
+CONTACT_TOL = 0.003
+#: What a run may not pass through: the table, the rack, the hooks and the occupier glasses.
+SCENE_GEOMS = ("table", "rack", "hook1", "hook2")
+
+
+def _glass_geoms(name: str) -> tuple[str, ...]:
+    return tuple(f"{name}_{part}" for part in ("foot", "stem", "bowl"))
+
+
+def penetrations(ep) -> dict:
+    """MuJoCo's own contacts along an episode (one ``mj_forward`` per frame; nothing moves by
+    itself): the deepest penetration per frame ``(T,)`` of
+
+    * ``"arm"``: the right arm's and gripper's collision geoms into the table, the rack, the
+      hooks or an occupier glass;
+    * ``"glass"``: the glass (foot, stem, bowl) into the table, the rack, the hooks or an
+      occupier glass.  One contact is intended and left out: the hook of the hang place the
+      glass is on or being hung on enters its bowl (the bowl is modelled as a solid cylinder; a
+      real one is hollow and hangs by its rim on the hook).
+
+    Returns ``{"arm": (T,), "glass": (T,), "max": float, "worst": {kind: {"depth", "step",
+    "pair"}}}`` (the deepest pair of each kind over the episode; pair ``None`` when nothing
+    penetrates).  The fingers touching
+    the held glass are not counted (the grasp is kinematic).
+    """
+    import mujoco
+
+    s = scene()
+    m, d = s.b.model, s.b.data
+    arm = set(s.b.arm_geoms.tolist())
+    glass = {m.geom(n).id for n in _glass_geoms("glass")}
+    bowl = m.geom("glass_bowl").id
+    fixed = {m.geom(n).id for n in SCENE_GEOMS}
+    occ_all = {m.geom(n).id for i in range(N_OCCUPIERS) for n in _glass_geoms(f"occupier{i}")}
+    hooks = {num: m.geom(f"hook{num}").id for num in PLACE_Y}
+    qpos = ep.qpos()
+    n = len(qpos)
+    out = {"arm": np.zeros(n), "glass": np.zeros(n)}
+    worst = {"arm": (0.0, -1, None), "glass": (0.0, -1, None)}
+    for t in range(n):
+        d.qpos[:] = qpos[t]
+        mujoco.mj_forward(m, d)
+        # the hook whose hang place the glass is at (x, y within 3 cm of it) is the intended one
+        gx, gy = d.geom_xpos[bowl][:2]
+        ok_hook = {hooks[num] for num, y in PLACE_Y.items()
+                   if abs(gy - y) < 0.05 and abs(gx - (RACK_FACE_X - BOWL_R)) < 0.06}
+        for c in d.contact[: d.ncon]:
+            g1, g2 = int(c.geom1), int(c.geom2)
+            depth = -float(c.dist)
+            if depth <= 0:
+                continue
+            for a, b in ((g1, g2), (g2, g1)):
+                if a in arm and (b in fixed or b in occ_all):
+                    kind = "arm"
+                elif a in glass and (b in fixed or b in occ_all):
+                    if a == bowl and b in ok_hook:
+                        continue
+                    kind = "glass"
+                else:
+                    continue
+                out[kind][t] = max(out[kind][t], depth)
+                if depth > worst[kind][0]:
+                    worst[kind] = (depth, t, (m.geom(a).name, m.geom(b).name))
+    out["max"] = float(max(out["arm"].max(initial=0.0), out["glass"].max(initial=0.0)))
+    out["worst"] = {k: {"depth": float(v[0]), "step": int(v[1]), "pair": v[2]}
+                    for k, v in worst.items()}
+    return out
+
+
 # ----------------------------------------------------------------------------- demonstrations
 #: Steps per demonstration and its duration (s).
 N_STEPS = 100
@@ -451,7 +573,9 @@ def keyframes(scenario: int, glass_pose, rng: np.random.Generator | None = None)
     """Times, grip-site poses and gripper openings of a scripted demonstration's via points.
 
     The demonstrator's variation (when ``rng`` is given): start position +-1.5 cm, via-point
-    timing +-0.015, approach distance +-1 cm, lift height +-2 cm, pre-place offsets +-1 cm.
+    timing +-0.015, approach distance +-1 cm, pre-grasp point off the approach line by
+    +-:data:`PRE_JITTER` (half that in z), lift height +-2 cm, carry and pre-place offsets
+    +-1 cm.
     """
     sc = SCENARIOS[check_scenario(scenario)]
     glass_pose = _check_pose("glass_pose", glass_pose)
@@ -461,6 +585,10 @@ def keyframes(scenario: int, glass_pose, rng: np.random.Generator | None = None)
     home[:3] += u(0.015, 3)
     grasp = grasp_point(glass_pose, sc.grasp)
     pre = _offset_back(grasp, APPROACH + u(0.01))
+    # the pre-grasp point is off the approach line by up to PRE_JITTER: without it the pose
+    # near the grasp is a perfect stand-in for the glass position in every demonstration, and a
+    # network can follow its own pose instead of looking where the glass is
+    pre[:3] += u(PRE_JITTER, 3) * [1.0, 1.0, 0.5]
     lift = grasp.copy()
     lift[2] += 0.12 + u(0.02)
     place = pose_mul(place_pose(sc.place), GRASPS[sc.grasp])
@@ -469,15 +597,14 @@ def keyframes(scenario: int, glass_pose, rng: np.random.Generator | None = None)
         preplace[:3] += [-0.03 + u(0.01), u(0.01), 0.05 + u(0.01)]
     else:
         preplace[:3] += [u(0.01), u(0.01), 0.06 + u(0.01)]
-    mid = 0.5 * (lift + preplace)
+    # the carry via point: the glass in front of the rack (x = CARRY_X) at the target's y,
+    # for a put turned half-way over (90 degrees about x), the grip above lift and pre-place
+    glass_mid = np.r_[CARRY_X + u(0.01), preplace[1] + u(0.01), 0.0,
+                      axis_angle_quat([1, 0, 0], np.pi / 2) if sc.grasp == "stem" else QUAT_UP]
+    mid = pose_mul(glass_mid, GRASPS[sc.grasp])
     mid[2] = max(lift[2], preplace[2]) + 0.03
-    if sc.grasp == "stem":  # turn the glass upside down on the way: half the roll by mid-way
-        half = quat_mul(axis_angle_quat([1, 0, 0], np.pi / 2), QUAT_SIDE)
-        mid[3:] = half
-    else:
-        mid[3:] = lift[3:]
     retreat = _offset_back(place, APPROACH)
-    times = np.array([0.0, 0.22, 0.34, 0.40, 0.50, 0.60, 0.70, 0.80, 0.86, 1.0])
+    times = np.array([0.0, 0.20, 0.31, 0.37, 0.45, 0.60, 0.73, 0.81, 0.87, 1.0])
     times[1:-1] += u(0.015, len(times) - 2)
     poses = np.stack([home, pre, grasp, grasp, lift, mid, preplace, place, place, retreat])
     grip = np.array([1, 1, 1, 0, 0, 0, 0, 0, 1, 1], float)
@@ -569,11 +696,22 @@ def demonstrate(scenario: int, rng: np.random.Generator | None = None, glass_xy=
     glass = np.stack([sim.step(reached[i], grip[i]) for i in range(n_steps)])
     sc = SCENARIOS[scenario]
     final = placement(glass[-1])
-    ok = placement_success(glass[-1], not sim.held, sc.place, sc.occupied)
-    return Episode(scenario, t, ik.q, reached, grip, glass, [sc.occupied] * n_steps, sc.place,
-                   sim.grasp, final, ok, float(max(ik.position_error.max(), 0.0)),
-                   info={"glass_xy": g0[:2].tolist(),
-                         "rot_error": float(ik.orientation_error.max())})
+    placed = placement_success(glass[-1], not sim.held, sc.place, sc.occupied)
+    ep = Episode(scenario, t, ik.q, reached, grip, glass, [sc.occupied] * n_steps, sc.place,
+                 sim.grasp, final, placed, float(max(ik.position_error.max(), 0.0)),
+                 info={"glass_xy": g0[:2].tolist(),
+                       "rot_error": float(ik.orientation_error.max()), "placed": placed})
+    _judge_contacts(ep)
+    return ep
+
+
+def _judge_contacts(ep: Episode) -> None:
+    """Record :func:`penetrations` in ``ep.info`` and fail ``ep`` beyond :data:`CONTACT_TOL`."""
+    pen = penetrations(ep)
+    ep.info["penetration_mm"] = 1000.0 * pen["max"]
+    ep.info["penetration_worst"] = pen["worst"]
+    ep.info["collision_free"] = pen["max"] <= CONTACT_TOL
+    ep.success = bool(ep.success and ep.info["collision_free"])
 
 
 # ----------------------------------------------------------------------------- camera features
@@ -589,14 +727,20 @@ class PCAFeatures:
     where things are.  Seeded (randomised SVD): the same images and seed give the same features.
     """
 
-    def __init__(self, n_components: int = 16, seed: int = 0, tiles=(1, 1)):
+    def __init__(self, n_components: int = 16, seed: int = 0, tiles=(1, 1), regions=None):
         if isinstance(n_components, bool) or not isinstance(n_components, int) or \
                 n_components < 1:
             raise ValueError(f"n_components must be a positive integer, got {n_components!r}")
         tiles = tuple(int(v) for v in tiles)
         if len(tiles) != 2 or min(tiles) < 1:
             raise ValueError(f"tiles must be (rows, columns) >= 1, got {tiles}")
-        n_tiles = tiles[0] * tiles[1]
+        if regions is not None:
+            regions = tuple(tuple(int(v) for v in r) for r in regions)
+            if not regions or any(len(r) != 4 or r[0] < 0 or r[2] < 0 or r[1] <= r[0]
+                                  or r[3] <= r[2] for r in regions):
+                raise ValueError(f"regions must be (row0, row1, col0, col1) boxes, got {regions}")
+        self.regions = regions
+        n_tiles = len(regions) if regions is not None else tiles[0] * tiles[1]
         if n_components % n_tiles:
             raise ValueError(f"n_components ({n_components}) must be a multiple of the number "
                              f"of tiles ({n_tiles})")
@@ -617,7 +761,16 @@ class PCAFeatures:
             raise ValueError(f"images must have shape (N, H, W, 3) or (H, W, 3), got {a.shape}")
         return a
 
+    @property
+    def n_tiles(self) -> int:
+        return len(self.regions) if self.regions is not None else self.tiles[0] * self.tiles[1]
+
     def _tiles(self, a: np.ndarray) -> list[np.ndarray]:
+        if self.regions is not None:
+            if any(r[1] > a.shape[1] or r[3] > a.shape[2] for r in self.regions):
+                raise ValueError(f"regions {self.regions} do not fit images {a.shape[1:3]}")
+            return [a[:, r0:r1, c0:c1].reshape(len(a), -1).astype(np.float32) / 255.0
+                    for r0, r1, c0, c1 in self.regions]
         rows = np.array_split(np.arange(a.shape[1]), self.tiles[0])
         cols = np.array_split(np.arange(a.shape[2]), self.tiles[1])
         return [a[:, r[0]:r[-1] + 1, c[0]:c[-1] + 1].reshape(len(a), -1).astype(np.float32)
@@ -627,13 +780,15 @@ class PCAFeatures:
         import torch
 
         a = self._images(images)
-        per = self.n_components // (self.tiles[0] * self.tiles[1])
+        per = self.n_components // self.n_tiles
         if len(a) <= per:
             raise ValueError(f"PCA needs more than {per} images, got {len(a)}")
         self.shape = a.shape[1:]
         self.means, self.components, explained = [], [], []
         torch.manual_seed(self.seed)
-        for x in self._tiles(a):
+        tiles = self._tiles(a)
+        total = float(sum(((x - x.mean(axis=0)) ** 2).sum() for x in tiles))
+        for x in tiles:
             mean = x.mean(axis=0)
             xc = torch.from_numpy(x - mean)
             _, s, v = torch.svd_lowrank(xc, q=per + 8, niter=6)
@@ -642,7 +797,7 @@ class PCAFeatures:
             sign = np.sign(comp[np.arange(per), np.abs(comp).argmax(axis=1)])
             self.means.append(mean)
             self.components.append(comp * sign[:, None])
-            explained.append((s[:per].numpy() ** 2) / float((xc**2).sum()))
+            explained.append((s[:per].numpy() ** 2) / total)  # of all tiles' variance
         self.explained = np.concatenate(explained)
         return self
 
@@ -661,12 +816,7 @@ class PCAFeatures:
 
 # ----------------------------------------------------------------------------- the dataset
 CACHE_DIR = Path(__file__).resolve().parent.parent / "build" / "cache" / "baxter_pick_place"
-CACHE_VERSION = 1
-
-
-def spec_key(spec: dict) -> str:
-    text = json.dumps({"v": CACHE_VERSION, **spec}, sort_keys=True)
-    return hashlib.sha1(text.encode()).hexdigest()[:12]
+CACHE_VERSION = 3
 
 
 @dataclass
@@ -674,7 +824,7 @@ class PickPlaceData:
     """The demonstrations, their images, the fitted features and ``SM(t)`` per step."""
 
     episodes: list
-    images: np.ndarray  # (n_demos, T, H, W, 3) uint8
+    images: np.ndarray  # (n_demos, T, H', W', 3) uint8 feature views (camera_view)
     features: PCAFeatures
     sm: np.ndarray  # (n_demos, T, F + 8)
     labels: np.ndarray  # (n_demos,) scenario index
@@ -699,27 +849,50 @@ def sm_vector(features, pose, gripper) -> np.ndarray:
 
 
 def episode_images(ep: Episode) -> np.ndarray:
-    return scene().render(ep.qpos())
+    """The feature view (:func:`camera_view`) of the top camera at every step of ``ep``."""
+    return camera_view(scene().render(ep.qpos()))
+
+
+def stratified_glass_xy(n: int, rng: np.random.Generator) -> np.ndarray:
+    """``(n, 2)`` glass start positions that cover the square of random offsets: the 3 x 3 grid
+    of its corners, edge midpoints and centre (each moved by up to 10 % of the half-width, in
+    a random order) for the first nine, uniform after that."""
+    grid = np.array([(i, j) for i in (-1, 0, 1) for j in (-1, 0, 1)], float)
+    grid = grid[rng.permutation(9)] * 0.9 * GLASS_JITTER
+    grid += rng.uniform(-0.1 * GLASS_JITTER, 0.1 * GLASS_JITTER, grid.shape)
+    extra = rng.uniform(-GLASS_JITTER, GLASS_JITTER, (max(n - 9, 0), 2))
+    return np.asarray(GLASS_XY) + np.concatenate([grid, extra])[:n]
 
 
 def pick_place_dataset(n_per_scenario: int = 10, n_steps: int = N_STEPS, n_components: int = 16,
-                       data_seed: int = 0, *, tiles=(1, 1), cache_dir=CACHE_DIR) -> PickPlaceData:
+                       data_seed: int = 0, *, tiles=(1, 1), regions="crops",
+                       cache_dir=CACHE_DIR) -> PickPlaceData:
     """``n_per_scenario`` demonstrations of each scenario (randomised glass position and
     demonstrator variation), every one checked to succeed, their top-camera images, the PCA
-    features fitted on them and ``SM(t)`` (cached on disk under ``cache_dir``)."""
+    features fitted on them and ``SM(t)`` (the images are cached on disk under ``cache_dir``,
+    keyed by a hash of every demonstration's full ``qpos``, the image size, the hidden geom
+    groups, the camera and the crops).  ``regions="crops"`` (default) fits one PCA on the
+    glass crop and one on the rack crop (:func:`view_regions`); ``None`` uses ``tiles``
+    of the whole view."""
     if isinstance(n_per_scenario, bool) or not isinstance(n_per_scenario, int) or \
             n_per_scenario < 1:
         raise ValueError(f"n_per_scenario must be a positive integer, got {n_per_scenario!r}")
+    from lfdbook.nav.learning import spec_key as _key
+
     start = time.perf_counter()
     rng = np.random.default_rng(data_seed)
-    episodes = [demonstrate(sc, rng, n_steps=n_steps) for _ in range(n_per_scenario)
-                for sc in range(len(SCENARIOS))]
+    xy = [stratified_glass_xy(n_per_scenario, rng) for _ in SCENARIOS]
+    episodes = [demonstrate(sc, rng, glass_xy=xy[sc][i], n_steps=n_steps)
+                for i in range(n_per_scenario) for sc in range(len(SCENARIOS))]
     failed = [i for i, ep in enumerate(episodes) if not ep.success]
     if failed:
-        raise RuntimeError(f"scripted demonstrations {failed} did not place the glass")
-    spec = {"n": n_per_scenario, "T": n_steps, "seed": int(data_seed),
-            "size": [IMAGE_W, IMAGE_H]}
-    path = None if cache_dir is None else Path(cache_dir) / f"images-{spec_key(spec)}.npz"
+        raise RuntimeError(f"scripted demonstrations {failed} did not place the glass or "
+                           f"collided")
+    qpos = np.stack([ep.qpos() for ep in episodes])
+    spec = {"qpos": hashlib.sha1(np.ascontiguousarray(qpos.round(9)).tobytes()).hexdigest(),
+            "size": [IMAGE_W, IMAGE_H], "hide": [int(g) for g in CAMERA_HIDE],
+            "camera": CAMERA, "crops": [list(CROP_GLASS), list(CROP_RACK)], "v": CACHE_VERSION}
+    path = None if cache_dir is None else Path(cache_dir) / f"images-{_key(spec)}.npz"
     if path is not None and path.exists():
         images = np.load(path)["images"]
     else:
@@ -727,7 +900,8 @@ def pick_place_dataset(n_per_scenario: int = 10, n_steps: int = N_STEPS, n_compo
         if path is not None:
             path.parent.mkdir(parents=True, exist_ok=True)
             np.savez_compressed(path, images=images)
-    feats = PCAFeatures(n_components, seed=data_seed, tiles=tiles)
+    feats = PCAFeatures(n_components, seed=data_seed, tiles=tiles,
+                        regions=view_regions() if regions == "crops" else regions)
     feats.fit(images.reshape(-1, *images.shape[2:]))
     sm = np.stack([sm_vector(feats.transform(images[i]), ep.pose, ep.gripper)
                    for i, ep in enumerate(episodes)])
@@ -740,6 +914,8 @@ N_EXPERTS = 4
 
 
 PHASES = ("linear", "linear+pe")
+#: Size of the positional encoding of the step index (``phase="linear+pe"``).
+PE_SIZE = 16
 #: The training recipe the notebook uses (see :func:`train_cnep` and notebook 04d for why).
 RECIPE = {"phase": "linear+pe", "n_max": 5, "feature_gain": 3.0}
 
@@ -758,7 +934,7 @@ def build_cnep(d_y: int, width: int = 128, seed: int = 0, phase: str = "linear",
     if phase not in PHASES:
         raise ValueError(f"phase must be one of {PHASES}, got {phase!r}")
     seed_everything(seed)
-    ph = None if phase == "linear" else LinearAndPositional(16, step_index_scale(n_steps))
+    ph = None if phase == "linear" else LinearAndPositional(PE_SIZE, step_index_scale(n_steps))
     return CNEP(d_y=d_y, n_experts=N_EXPERTS, encoder_widths=(width, width), latent_dim=width,
                 decoder_widths=(width, width), phase=ph)
 
@@ -771,6 +947,7 @@ class TrainedCNEP:
     wall_s: float
     seed: int
     n_iters: int
+    features: PCAFeatures | None = None  # the features it was trained on (run_online checks)
 
 
 def train_cnep(data: PickPlaceData, *, n_iters: int, seed: int = 0, width: int = 128,
@@ -782,45 +959,58 @@ def train_cnep(data: PickPlaceData, *, n_iters: int, seed: int = 0, width: int =
     Each training sample conditions on ``1..n_max`` observations (default one: the controller
     conditions on the current step only) and predicts ``1..m_max`` targets.  ``phase`` is the
     time input (:func:`build_cnep`).  ``feature_gain`` multiplies the standardised image
-    features, so that the scene weighs more than the pose in what the gate reads (notebook 04d
-    shows why: at gain 1 the gate split a scenario by phase).  One draw of times
+    features, so that the scene weighs more than the pose in what the gate reads (in our
+    development trials, at gain 1 the gate split a scenario by phase; notebook 04d, Exercise 3).
+    One draw of times
     per batch (``shared_times``), so that the gate splits a batch by what it sees rather than by
     when (see :func:`lfdbook.training.fit`).
     """
     import torch
 
+    from lfdbook._validation import check_positive_float, check_positive_int
     from lfdbook.demos import Demonstrations, Normaliser
-    from lfdbook.training import fit, load_model, save_checkpoint
+    from lfdbook.nav.learning import cached_model
+    from lfdbook.seeding import check_seed
+    from lfdbook.training import cosine_schedule, fit
 
-    norm = Normaliser.fit(data.sm)
+    if not isinstance(data, PickPlaceData):
+        raise TypeError(f"data must be a PickPlaceData, got {type(data).__name__}")
+    n_iters = check_positive_int("n_iters", n_iters)
+    seed = check_seed(seed)
+    width = check_positive_int("width", width)
+    batch_size = check_positive_int("batch_size", batch_size)
+    n_max = check_positive_int("n_max", n_max)
+    m_max = check_positive_int("m_max", m_max)
+    lr = check_positive_float("lr", lr)
+    if phase not in PHASES:
+        raise ValueError(f"phase must be one of {PHASES}, got {phase!r}")
     if isinstance(feature_gain, bool) or not isinstance(feature_gain, int | float) or \
             not feature_gain > 0:
         raise ValueError(f"feature_gain must be a positive number, got {feature_gain!r}")
+    norm = Normaliser.fit(data.sm)
     if feature_gain != 1.0:  # standardised features scaled up: they weigh more in the input
         scale = norm.scale.copy()
         scale[:data.n_features] /= float(feature_gain)
         norm = Normaliser(norm.mean, scale)
     demos = Demonstrations(norm.transform(data.sm), t=data.episodes[0].t, labels=data.labels)
     spec = {"sm": hashlib.sha1(np.ascontiguousarray(data.sm).tobytes()).hexdigest()[:16],
-            "iters": int(n_iters), "seed": int(seed), "width": int(width),
-            "bs": int(batch_size), "n_max": int(n_max), "m_max": int(m_max), "lr": float(lr),
-            "phase": phase, "gain": float(feature_gain)}
-    path = None if cache_dir is None else Path(cache_dir) / f"cnep-{spec_key(spec)}"
-    start = time.perf_counter()
-    if path is not None and path.with_name(path.name + ".pt").exists():
-        model = load_model(path)
-    else:
+            "iters": n_iters, "seed": seed, "width": width, "bs": batch_size, "n_max": n_max,
+            "m_max": m_max, "lr": lr, "phase": phase, "pe": PE_SIZE if phase != "linear" else 0,
+            "gain": float(feature_gain), "experts": N_EXPERTS, "schedule": "cosine",
+            "shared_times": True, "v": CACHE_VERSION}
+
+    def train():
         torch.set_num_threads(1)
         model = build_cnep(demos.d_y, width, seed, phase, demos.n_steps)
-        from lfdbook.training import cosine_schedule
-
         fit(model, demos, None, n_iters=n_iters, batch_size=batch_size, n_max=n_max,
             m_max=m_max, lr=lr, seed=seed, shared_times=True, lr_schedule=cosine_schedule(),
             progress=False)
-        if path is not None:
-            save_checkpoint(path, model)
+        return model
+
+    start = time.perf_counter()
+    model = cached_model("cnep", spec, train, cache_dir=cache_dir)
     return TrainedCNEP(model.eval(), norm, data.n_features, time.perf_counter() - start, seed,
-                       n_iters)
+                       n_iters, data.features)
 
 
 def gate_on_demos(net: TrainedCNEP, data: PickPlaceData, stride: int = 1) -> np.ndarray:
@@ -856,7 +1046,9 @@ def expert_map(net: TrainedCNEP, data: PickPlaceData) -> dict:
 
 # ----------------------------------------------------------------------------- online control
 #: Largest commanded motion per control step (a rate limit, as a real arm's controller has).
-MAX_STEP_POS, MAX_STEP_ROT = 0.04, np.deg2rad(15.0)
+#: Above the demonstrations' largest step (about 85 mm and 16 degrees per 0.1 s; the notebook
+#: prints and checks it), so that the limit only acts on jumps after a switch.
+MAX_STEP_POS, MAX_STEP_ROT = 0.10, np.deg2rad(20.0)
 
 
 def _limit_step(current, target) -> np.ndarray:
@@ -901,13 +1093,28 @@ def run_online(net: TrainedCNEP, features: PCAFeatures, schedule, glass_xy=None,
     pose is executed through IK (after the rate limit :data:`MAX_STEP_POS`,
     :data:`MAX_STEP_ROT`) and its gripper value commands the gripper.  The argmax expert and the
     gate are recorded at every step.  Success: the glass ends released on the last scheduled
-    scenario's target place, which must be free.
+    scenario's target place, that place was free (in the scene) when the glass was let go, and
+    no penetration exceeded :data:`CONTACT_TOL` (:func:`penetrations`).  ``features`` must be
+    the PCA the network was trained on.
     """
     import torch
 
     schedule = check_schedule(schedule, n_steps)
     if not isinstance(net, TrainedCNEP):
         raise TypeError(f"net must be a TrainedCNEP, got {type(net).__name__}")
+    if not isinstance(features, PCAFeatures) or features.components is None:
+        raise TypeError("features must be a fitted PCAFeatures")
+    if features.n_components != net.n_features or (
+            net.features is not None and not all(
+                np.array_equal(a, b) for a, b in zip(features.components,
+                                                     net.features.components, strict=True))):
+        raise ValueError("features are not the PCA the network was trained on "
+                         f"({features.n_components} components, the network expects "
+                         f"{net.n_features})")
+    if glass_xy is not None:
+        glass_xy = np.asarray(glass_xy, float)
+        if glass_xy.shape != (2,) or not np.isfinite(glass_xy).all():
+            raise ValueError(f"glass_xy must be two finite numbers (x, y), got {glass_xy}")
     s = scene()
     b = s.b
     t = np.linspace(0.0, 1.0, n_steps)
@@ -919,17 +1126,18 @@ def run_online(net: TrainedCNEP, features: PCAFeatures, schedule, glass_xy=None,
     q = home_q()
     pose = b.fk(q)
     grip = 1.0
-    qs, poses, grips, glasses, experts, gates = [], [], [], [], [], []
+    qs, poses, grips, glasses, experts, gates, held = [], [], [], [], [], [], []
     f = net.n_features
     model, norm = net.model, net.normaliser
     for k in range(n_steps):
         glass = sim.step(pose, grip)
+        held.append(sim.held)
         occ = SCENARIOS[scen[k]].occupied
         qs.append(q)
         poses.append(pose)
         grips.append(grip)
         glasses.append(glass)
-        img = s.render(s.full_qpos(q[None], [grip], glass[None], occ)[0])
+        img = camera_view(s.render(s.full_qpos(q[None], [grip], glass[None], occ)[0]))
         obs = norm.transform(sm_vector(features.transform(img), pose, grip))
         with torch.no_grad():
             obs_y = torch.tensor(obs, dtype=torch.float32).reshape(1, 1, -1)
@@ -953,12 +1161,19 @@ def run_online(net: TrainedCNEP, features: PCAFeatures, schedule, glass_xy=None,
         grip = float(np.clip(pred[-1], 0.0, 1.0))
     final = SCENARIOS[scen[-1]]
     glass_end = glasses[-1]
-    ok = placement_success(glass_end, not sim.held, final.place, final.occupied)
-    return Episode(int(scen[-1]), t, np.array(qs), np.array(poses), np.array(grips),
-                   np.array(glasses), [SCENARIOS[c].occupied for c in scen], final.place,
-                   sim.grasp, placement(glass_end), ok, experts=np.array(experts),
-                   gates=np.array(gates), scenarios=scen,
-                   info={"glass_xy": g0[:2].tolist(), "events": sim.events})
+    # the place must be free when the glass is let go (the last step it was held, + 1)
+    rel = [k for k in range(1, len(held)) if held[k - 1] and not held[k]]
+    occ_at_release = SCENARIOS[scen[rel[-1]]].occupied if rel else final.occupied
+    placed = placement_success(glass_end, not sim.held, final.place, occ_at_release)
+    ep = Episode(int(scen[-1]), t, np.array(qs), np.array(poses), np.array(grips),
+                 np.array(glasses), [SCENARIOS[c].occupied for c in scen], final.place,
+                 sim.grasp, placement(glass_end), placed, experts=np.array(experts),
+                 gates=np.array(gates), scenarios=scen,
+                 info={"glass_xy": g0[:2].tolist(), "events": sim.events, "placed": placed,
+                       "release_step": rel[-1] if rel else None,
+                       "close_step": next((k for k, g in enumerate(grips) if g < 0.5), None)})
+    _judge_contacts(ep)
+    return ep
 
 
 # ----------------------------------------------------------------------------- switching runs
@@ -978,18 +1193,38 @@ def random_switch_schedule(rng: np.random.Generator, n_steps: int = N_STEPS):
     return [(0, seq[0]), (k1, seq[1]), (k2, seq[2])]
 
 
+#: After a change, the new scenario's expert must win the gate in at least this share of the
+#: steps from its first win to the next change (or the end) for the change to count as followed.
+HOLD_SHARE = 0.9
+
+
 def switch_latencies(ep: Episode, expert_of) -> list[int | None]:
-    """Steps from each scene change until the argmax expert is the new scenario's expert
-    (``None`` if it never is before the next change or the end)."""
+    """Per scene change: the steps from the change until the argmax expert is the new
+    scenario's expert **and then holds** (it wins in at least :data:`HOLD_SHARE` of the steps
+    up to the next change or the end).  ``None`` when that never happens, and also when the old
+    and the new scenario map to the same expert (then nothing shows that the gate switched).
+    The gate has no memory, so the latency is the number of frames after the change that the
+    gate still reads as the old scene."""
     if ep.scenarios is None or ep.experts is None:
         raise ValueError("ep is not an online run (no scenarios/experts recorded)")
+    expert_of = [int(e) for e in expert_of]
+    if len(expert_of) != len(SCENARIOS):
+        raise ValueError(f"expert_of must name one expert per scenario, got {expert_of}")
     changes = [k for k in range(1, len(ep.scenarios)) if ep.scenarios[k] != ep.scenarios[k - 1]]
-    out = []
+    out: list[int | None] = []
     for i, k in enumerate(changes):
         end = changes[i + 1] if i + 1 < len(changes) else len(ep.scenarios)
         want = expert_of[int(ep.scenarios[k])]
-        hits = np.flatnonzero(ep.experts[k:end] == want)
-        out.append(int(hits[0]) if len(hits) else None)
+        if want == expert_of[int(ep.scenarios[k - 1])]:
+            out.append(None)
+            continue
+        hit = (np.asarray(ep.experts[k:end]) == want)
+        lat = None
+        for j in np.flatnonzero(hit):
+            if hit[j:].mean() >= HOLD_SHARE:
+                lat = int(j)
+                break
+        out.append(lat)
     return out
 
 

@@ -19,6 +19,7 @@ def test_scripted_demo_succeeds(scenario):
     ep = pp.demonstrate(scenario, np.random.default_rng(scenario))
     sc = pp.SCENARIOS[scenario]
     assert ep.success and ep.final_place == sc.place and ep.grasp == sc.grasp
+    assert ep.info["collision_free"] and ep.info["penetration_mm"] <= 1000 * pp.CONTACT_TOL
     assert ep.ik_error < 1e-3
     assert ep.pose.shape == (pp.N_STEPS, 7) and ep.gripper.shape == (pp.N_STEPS,)
     assert np.allclose(np.linalg.norm(ep.pose[:, 3:], axis=1), 1.0)
@@ -96,14 +97,59 @@ def test_features_separate_the_scenarios():
     assert (pred == labels[12:]).all()  # held-out glass position, nearest centroid
 
 
+def _fake_run(experts, scenarios):
+    n = len(experts)
+    return pp.Episode(2, np.linspace(0, 1, n), np.zeros((n, 7)), np.zeros((n, 7)), np.ones(n),
+                      np.zeros((n, 7)), [()] * n, "Hang #2", None, None, False,
+                      experts=np.array(experts), scenarios=np.array(scenarios))
+
+
 def test_switch_latencies_and_segments():
-    ep = pp.Episode(2, np.linspace(0, 1, 8), np.zeros((8, 7)), np.zeros((8, 7)), np.ones(8),
-                    np.zeros((8, 7)), [()] * 8, "Hang #2", None, None, False,
-                    experts=np.array([1, 1, 1, 3, 3, 3, 2, 2]),
-                    scenarios=np.array([1, 1, 0, 0, 0, 2, 2, 2]))
+    ep = _fake_run([1, 1, 1, 3, 3, 3, 2, 2], [1, 1, 0, 0, 0, 2, 2, 2])
     expert_of = [3, 1, 2, 0]
     assert pp.switch_latencies(ep, expert_of) == [1, 1]
     assert pp.expert_segments(ep.experts) == [(1, 3), (3, 3), (2, 2)]
+    # a one-step flicker does not count: the new expert must hold afterwards
+    flicker = _fake_run([1, 1, 3, 1, 1, 1, 1, 1, 1, 1, 1, 1], [1, 1] + [0] * 10)
+    assert pp.switch_latencies(flicker, expert_of) == [None]
+    late = _fake_run([1, 1, 3, 1, 1, 3, 3, 3, 3, 3, 3, 3], [1, 1] + [0] * 10)
+    assert pp.switch_latencies(late, expert_of) == [3]
+    # two scenarios on one expert: nothing shows a switch
+    assert pp.switch_latencies(ep, [3, 3, 2, 0]) == [None, 1]
+
+
+def test_penetrations_catch_a_glass_through_an_occupier():
+    ep = pp.demonstrate(2, np.random.default_rng(1))
+    ep.glass[10] = pp.place_pose("Hang #1")  # the glass put inside the occupier on Hang #1
+    pen = pp.penetrations(ep)
+    assert pen["glass"][10] > 0.02 and pen["worst"]["glass"]["step"] == 10
+    assert pen["worst"]["glass"]["pair"][1].startswith("occupier")
+    assert pen["glass"][:10].max() <= pp.CONTACT_TOL
+
+
+def test_pca_is_deterministic_and_regions_share_the_variance():
+    rng = np.random.default_rng(0)
+    imgs = rng.integers(0, 255, (30, 12, 16, 3), dtype=np.uint8)
+    a = pp.PCAFeatures(4, seed=3).fit(imgs).transform(imgs)
+    b = pp.PCAFeatures(4, seed=3).fit(imgs).transform(imgs)
+    assert np.array_equal(a, b)
+    for kw in ({"tiles": (2, 2)}, {"regions": ((0, 6, 0, 8), (0, 12, 8, 16))}):
+        f = pp.PCAFeatures(8, seed=0, **kw).fit(imgs)
+        assert f.transform(imgs).shape == (30, 8)
+        assert 0 < f.explained.sum() <= 1.0  # fractions of the total over all regions
+    full = pp.PCAFeatures(29, seed=0).fit(imgs)  # all components of 30 images: everything
+    assert np.isclose(full.explained.sum(), 1.0, atol=1e-3)
+
+
+def test_camera_view_crops():
+    img = np.zeros((pp.IMAGE_H, pp.IMAGE_W, 3), np.uint8)
+    r0, r1, c0, c1 = pp.CROP_RACK
+    img[r0, c0] = 200
+    v = pp.camera_view(img)
+    (g, r) = pp.view_regions()
+    assert v[r[0], r[2], 0] == 200 and v.shape == (max(g[1], r[1]), r[3], 3)
+    with pytest.raises(ValueError, match="images"):
+        pp.camera_view(np.zeros((10, 10, 3)))
 
 
 def test_bad_inputs():
@@ -133,6 +179,18 @@ def test_bad_inputs():
         pp.demonstrate(0, n_steps=5)
 
 
+class _StandStill:
+    """A stand-in model: every expert predicts the observation itself with the gripper open."""
+
+    def __call__(self, obs_t, obs_y, mask, q_t):
+        import torch
+
+        mean = obs_y[:, None].repeat(1, pp.N_EXPERTS, 1, 1).clone()
+        mean[..., -1] = 10.0  # normalised gripper far above "open"
+        gate = torch.full((1, pp.N_EXPERTS), 1.0 / pp.N_EXPERTS)
+        return mean, None, gate
+
+
 def test_online_controller_runs_and_records_the_gate(tmp_path):
     data = pp.pick_place_dataset(1, 20, 4, data_seed=3, cache_dir=tmp_path)
     assert data.sm.shape == (4, 20, 4 + 8) and sorted(data.labels.tolist()) == [0, 1, 2, 3]
@@ -149,5 +207,32 @@ def test_online_controller_runs_and_records_the_gate(tmp_path):
     assert len(pp.switch_latencies(ep, em["expert_of"])) == 1
     with pytest.raises(TypeError, match="net"):
         pp.run_online(object(), data.features, [(0, 0)], n_steps=20)
+    with pytest.raises(ValueError, match="glass_xy"):
+        pp.run_online(net, data.features, [(0, 0)], glass_xy=[np.nan, 0.0], n_steps=20)
+    flat = data.images.reshape(-1, *data.images.shape[2:])
+    other = pp.PCAFeatures(4, seed=1, tiles=(1, 2)).fit(flat)
+    with pytest.raises(ValueError, match="features"):
+        pp.run_online(net, other, [(0, 0)], n_steps=20)
+    # the image drives the switch: same pose, gripper and time, the scene swapped
+    import torch
+
+    s = pp.scene()
+    q, g = pp.home_q(), pp.glass_start()
+    obs = []
+    for sc in (0, 3):
+        img = pp.camera_view(s.render(s.full_qpos(q[None], [1.0], g[None],
+                                                  pp.SCENARIOS[sc].occupied)[0]))
+        y = net.normaliser.transform(pp.sm_vector(data.features.transform(img), s.b.fk(q), 1.0))
+        obs.append(torch.tensor(y, dtype=torch.float32).reshape(1, 1, -1))
+    assert not torch.allclose(obs[0][..., :4], obs[1][..., :4])
+    assert torch.allclose(obs[0][..., 4:], obs[1][..., 4:])
+    t0, mask = torch.zeros(1, 1, 1), torch.ones(1, 1, dtype=torch.bool)
+    with torch.no_grad():
+        gates = [torch.softmax(net.model.gate(net.model.encode(t0, o, mask)), -1) for o in obs]
+    assert not torch.allclose(gates[0], gates[1])
+    # a controller that never closes the gripper fails
+    still = pp.TrainedCNEP(_StandStill(), net.normaliser, net.n_features, 0.0, 0, 0)
+    fail = pp.run_online(still, data.features, [(0, 0)], n_steps=20)
+    assert not fail.success and fail.grasp is None and fail.info["close_step"] is None
     with pytest.raises(ValueError, match="feature_gain"):
         pp.train_cnep(data, n_iters=1, feature_gain=0.0, cache_dir=None)
