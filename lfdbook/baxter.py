@@ -233,12 +233,17 @@ class Baxter:
         return _as_poses(name, q, len(ARM_JOINTS))
 
     # ----------------------------------------------------------------- kinematics
-    def fk(self, q) -> np.ndarray:
-        """7-D pose ``[x, y, z, qw, qx, qy, qz]`` of the grip site for right-arm joints ``q``."""
-        return self.fk_many(q)[0]
+    def fk(self, q, reference=None) -> np.ndarray:
+        """7-D pose ``[x, y, z, qw, qx, qy, qz]`` of the grip site for right-arm joints ``q``.
 
-    def fk_many(self, q) -> np.ndarray:
-        """``(T, 7)`` grip-site poses for ``(T, 7)`` joint vectors (quaternions sign-continuous)."""
+        ``q`` and ``-q`` are the same rotation; pass a ``reference`` quaternion (e.g.
+        :data:`QUAT_DOWN`) to get the sign that agrees with it, as a learned model needs."""
+        return self.fk_many(q, reference)[0]
+
+    def fk_many(self, q, reference=None) -> np.ndarray:
+        """``(T, 7)`` grip-site poses for ``(T, 7)`` joint vectors; the quaternions are
+        sign-continuous along the path, and with a ``reference`` quaternion the path's sign is
+        the one whose first row agrees with it."""
         import mujoco
 
         q = self._check_q("q", q)
@@ -250,6 +255,12 @@ class Baxter:
             out[t, :3] = d.site_xpos[self.site_id]
             mujoco.mju_mat2Quat(out[t, 3:], d.site_xmat[self.site_id])
         out[:, 3:] = quat_normalise(out[:, 3:])
+        if reference is not None:
+            ref = quat_normalise(reference, "reference")
+            if ref.shape != (4,):
+                raise ValueError(f"reference must be one quaternion (4,), got {ref.shape}")
+            if out[0, 3:] @ ref < 0:
+                out[:, 3:] *= -1.0
         return out
 
     def _ik_parts(self):

@@ -190,7 +190,7 @@ def demonstrations(n_steps: int = N_STEPS) -> ObstacleDemos:
         q0, _, _ = b.ik(path[0])
         res = b.ik_path(path, q0)
         joints.append(res.q)
-        poses.append(align_quaternions(b.fk_many(res.q)))
+        poses.append(b.fk_many(res.q, reference=baxter.QUAT_DOWN))
         errs.append(float(res.position_error.max()))
     return ObstacleDemos(np.linspace(0.0, 1.0, n_steps), np.stack(joints), np.stack(poses),
                          np.array(errs))
@@ -198,7 +198,10 @@ def demonstrations(n_steps: int = N_STEPS) -> ObstacleDemos:
 
 def align_quaternions(poses, reference=baxter.QUAT_DOWN) -> np.ndarray:
     """Poses ``(7,)`` or ``(T, 7)`` with each quaternion's sign chosen to agree with
-    ``reference`` (q and -q are the same rotation; a network must see one of them)."""
+    ``reference`` (q and -q are the same rotation; a network must see one of them).
+
+    Forward kinematics does this itself (``Baxter.fk(q, reference=...)``); this is for poses
+    computed otherwise, e.g. an average of demonstrations."""
     p = np.array(poses, dtype=float)
     flat = p.reshape(-1, 7)
     flip = flat[:, 3:] @ np.asarray(reference, float) < 0
@@ -470,7 +473,7 @@ def start_state(position, demos: ObstacleDemos | None = None) -> tuple[np.ndarra
     demos = demonstrations() if demos is None else demos
     b = scene()
     q, _, _ = b.ik(np.r_[p, baxter.QUAT_DOWN], demos.joints[:, 0].mean(axis=0))
-    return q, align_quaternions(b.fk(q))
+    return q, b.fk(q, reference=baxter.QUAT_DOWN)
 
 
 def predict(model, space: str, start_value, demos: ObstacleDemos | None = None) -> dict:

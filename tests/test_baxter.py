@@ -63,6 +63,20 @@ def test_fk_matches_mujoco_site_and_quaternions_are_unit(robot):
     assert z_axis[2] < -0.99
 
 
+def test_fk_reference_picks_the_quaternion_sign(robot):
+    q = np.tile(baxter.Q_READY, (3, 1))
+    q[:, 6] += [0.0, 0.2, 0.4]  # turn the wrist along a short path
+    for ref in (baxter.QUAT_DOWN, -baxter.QUAT_DOWN):
+        poses = robot.fk_many(q, reference=ref)
+        assert poses[0, 3:] @ ref >= 0
+        assert np.all(np.sum(poses[1:, 3:] * poses[:-1, 3:], axis=1) > 0)  # still continuous
+        np.testing.assert_allclose(poses[:, :3], robot.fk_many(q)[:, :3])
+    single = robot.fk(baxter.Q_READY, reference=-baxter.QUAT_DOWN)
+    assert single[3:] @ -baxter.QUAT_DOWN >= 0
+    with pytest.raises(ValueError, match="reference"):
+        robot.fk(baxter.Q_READY, reference=np.zeros((2, 4)))
+
+
 def test_ik_round_trip_reaches_a_pose_and_respects_limits(robot):
     target = np.r_[0.65, -0.45, ABOVE, baxter.QUAT_DOWN]
     q, pos_err, rot_err = robot.ik(target)
