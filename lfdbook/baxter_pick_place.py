@@ -6,8 +6,9 @@ side of the rack: *Hang #1*, *Hang #2*) or at the **stem** (then it is turned up
 on top: *Put #1*, *Put #2*).  Which behaviour was taught depends on which places are occupied
 (four scenarios, :data:`SCENARIOS`).  A CNEP with four experts is trained on 40 demonstrations of
 ``SM(t) = [camera features(t), end-effector pose(t), gripper(t)]`` and then runs as an online
-controller: at every step it is conditioned on the current observation only, so when the scene
-changes the gate can hand the task to another expert.
+controller: at every step it is conditioned on the current observation, so when the scene
+changes the gate can hand the task to another expert (the experts also get the glass-crop
+features of the run's first frame as task parameters: :data:`RECIPE`, :func:`train_cnep`).
 
 What this module holds (the notebook ``04d_baxter_pick_place`` walks through it):
 
@@ -16,8 +17,9 @@ What this module holds (the notebook ``04d_baxter_pick_place`` walks through it)
   that sit on a place or are parked out of view, and a fixed top camera;
 - pose algebra on 7-D poses ``[x, y, z, qw, qx, qy, qz]`` (:func:`pose_mul`, :func:`pose_inv`);
 - the kinematic grasp (:class:`GlassSim`): when the gripper closes within a tolerance of the rim
-  or the stem, the glass follows the gripper rigidly; when it opens the glass stays;
-  :func:`placement` judges where it ended;
+  or the stem, the glass follows the gripper rigidly; when it opens the glass stays (or, let go
+  upside down just above the rack, drops onto it: :func:`settle`); :func:`placement` judges
+  where it ended;
 - scripted demonstrations (:func:`demonstrate`, :func:`demonstrations`) executed through IK;
 - collision checks (:func:`penetrations`): MuJoCo's own contacts of arm, gripper and glass with
   the table, the rack, the hooks and the occupiers; a run with a penetration beyond
@@ -76,6 +78,12 @@ PARK_XY = ((0.55, -0.9), (0.65, -0.9), (0.75, -0.9))
 PARK_Z = TABLE_TOP - 0.4
 
 
+#: How far a hung glass's bowl stays off the rack's face (m): the rim's far side sits this far
+#: out on its hook (of :data:`HOOK_LEN`), so that a glass held a few millimetres off its
+#: demonstrated grip does not scrape the rack when it is hung.
+HANG_GAP = 0.012
+
+
 def place_pose(place: str) -> np.ndarray:
     """The glass's 7-D pose when it sits on ``place`` (right side up on a hook, upside down on
     top of the rack)."""
@@ -85,7 +93,7 @@ def place_pose(place: str) -> np.ndarray:
     y = PLACE_Y[num]
     if kind == "Hang":
         # the rim's far side rests on the hook: the bowl hangs in front of the rack's face
-        x = RACK_FACE_X - BOWL_R - 0.004
+        x = RACK_FACE_X - BOWL_R - HANG_GAP
         z = HOOK_Z - 0.004 - GLASS_H + 0.01
         return np.r_[x, y, z, QUAT_UP]
     return np.r_[RACK_CENTRE[0], y, RACK_TOP + GLASS_H, QUAT_FLIP]
@@ -191,7 +199,7 @@ STEM_TILT = np.deg2rad(20.0)
 QUAT_STEM = quat_mul(axis_angle_quat([0, 1, 0], -np.pi / 2 + STEM_TILT), QUAT_DOWN)
 #: The carried glass's centre passes this x on its way to the rack, in front of the hooks, so
 #: that it never sweeps through a hanging occupier; it turns towards the rack at the target's y.
-CARRY_X = 0.58
+CARRY_X = 0.565
 #: Grip-site pose in the glass frame for each grasp (rim: from above at the near side of the
 #: rim, fingers across the wall; stem: from the side, fingers around the stem).
 GRASPS = {
@@ -414,6 +422,37 @@ def which_grasp(glass_pose, grip_pose) -> str | None:
     return None
 
 
+#: How far above the rack top a demonstrator lets go of a glass it puts upside down (m), and
+#: the highest release from which a glass upside down over the rack settles onto it.  Lowered
+#: the last millimetres kinematically, a glass held a few millimetres off its demonstrated grip
+#: would be pressed into the rack (where a real, compliant arm would give way or the glass slip
+#: in the fingers); let go just above it, it drops onto the rack instead.
+RELEASE_DROP, SETTLE_MAX = 0.015, 0.03
+
+
+def settle(glass_pose) -> np.ndarray:
+    """Where a released glass comes to rest: a glass upside down (its axis within
+    :data:`PLACE_TOL_ROT` of straight down) over the rack top and at most :data:`SETTLE_MAX`
+    above it drops onto it and comes to rest on its rim, level (by the shortest rotation that
+    points its axis straight down, so its heading is kept); anything else stays where it was
+    let go (a hung glass rests on its hook, a glass on the table on its foot)."""
+    p = _check_pose("glass_pose", glass_pose).copy()
+    axis = glass_axis(p)
+    upside_down = axis[2] < -np.cos(PLACE_TOL_ROT)
+    over = (abs(p[0] - RACK_CENTRE[0]) <= RACK_HALF[0]
+            and abs(p[1] - RACK_CENTRE[1]) <= RACK_HALF[1])
+    height = p[2] - (RACK_TOP + GLASS_H)
+    if upside_down and over and 0.0 < height <= SETTLE_MAX:
+        p[2] -= height
+        turn = np.cross(axis, [0.0, 0.0, -1.0])
+        s = float(np.linalg.norm(turn))
+        if s > 1e-12:  # the shortest rotation that points the axis straight down
+            r = axis_angle_quat(turn / s, float(np.arctan2(s, -axis[2])))
+            p[3:] = quat_mul(r, p[3:])
+            p[3:] /= np.linalg.norm(p[3:])
+    return p
+
+
 class GlassSim:
     """The kinematic grasp: the glass follows a closed gripper that took it, else stays put.
 
@@ -421,7 +460,8 @@ class GlassSim:
     0 closed; below 0.5 counts as closed).  When the gripper closes within
     (:data:`GRASP_TOL_POS`, :data:`GRASP_TOL_ROT`) of the rim or the stem, the glass's pose in
     the gripper frame at that moment is kept and the glass moves with the gripper; when the
-    gripper opens the glass stays where it was released.
+    gripper opens the glass comes to rest where it was released (:func:`settle`: upside down
+    just above the rack, it drops onto it).
     """
 
     def __init__(self, glass_pose):
@@ -445,6 +485,7 @@ class GlassSim:
         elif not closed and self.closed:
             if self.offset is not None:
                 self.events.append(("release", None))
+                self.pose = settle(self.pose)
             self.offset = None
         self.closed = closed
         if self.offset is not None:
@@ -591,7 +632,10 @@ def keyframes(scenario: int, glass_pose, rng: np.random.Generator | None = None)
     pre[:3] += u(PRE_JITTER, 3) * [1.0, 1.0, 0.5]
     lift = grasp.copy()
     lift[2] += 0.12 + u(0.02)
-    place = pose_mul(place_pose(sc.place), GRASPS[sc.grasp])
+    release = place_pose(sc.place)
+    if place_kind(sc.place) == "put":  # let go just above the rack (see RELEASE_DROP)
+        release[2] += RELEASE_DROP
+    place = pose_mul(release, GRASPS[sc.grasp])
     preplace = place.copy()
     if place_kind(sc.place) == "hang":
         preplace[:3] += [-0.03 + u(0.01), u(0.01), 0.05 + u(0.01)]
@@ -916,12 +960,16 @@ N_EXPERTS = 4
 PHASES = ("linear", "linear+pe")
 #: Size of the positional encoding of the step index (``phase="linear+pe"``).
 PE_SIZE = 16
+#: What the experts get as task parameters gamma besides the latent: nothing (``"none"``, the
+#: thesis' CNEP) or the glass-crop features of the run's first camera frame (``"glass"``: where
+#: the glass stood when the run began; see :func:`train_cnep`).
+GAMMAS = ("none", "glass")
 #: The training recipe the notebook uses (see :func:`train_cnep` and notebook 04d for why).
-RECIPE = {"phase": "linear+pe", "n_max": 5, "feature_gain": 3.0}
+RECIPE = {"phase": "linear+pe", "n_max": 5, "feature_gain": 3.0, "gamma": "glass"}
 
 
 def build_cnep(d_y: int, width: int = 128, seed: int = 0, phase: str = "linear",
-               n_steps: int = N_STEPS):
+               n_steps: int = N_STEPS, d_gamma: int = 0, gamma_to_encoder: bool = True):
     """CNEP with :data:`N_EXPERTS` experts and the author's loss coefficients (rescaled for K).
 
     ``phase="linear"`` gives the experts the time ``t`` as the thesis' CNEP does;
@@ -935,8 +983,9 @@ def build_cnep(d_y: int, width: int = 128, seed: int = 0, phase: str = "linear",
         raise ValueError(f"phase must be one of {PHASES}, got {phase!r}")
     seed_everything(seed)
     ph = None if phase == "linear" else LinearAndPositional(PE_SIZE, step_index_scale(n_steps))
-    return CNEP(d_y=d_y, n_experts=N_EXPERTS, encoder_widths=(width, width), latent_dim=width,
-                decoder_widths=(width, width), phase=ph)
+    return CNEP(d_y=d_y, d_gamma=d_gamma, n_experts=N_EXPERTS, encoder_widths=(width, width),
+                latent_dim=width, decoder_widths=(width, width), phase=ph,
+                gamma_to_encoder=gamma_to_encoder)
 
 
 @dataclass
@@ -948,22 +997,53 @@ class TrainedCNEP:
     seed: int
     n_iters: int
     features: PCAFeatures | None = None  # the features it was trained on (run_online checks)
+    gamma: str = "none"  # see GAMMAS
+    gamma_norm: object = None  # Normaliser of the gamma features (gamma="glass")
+
+    def context(self, first_features) -> np.ndarray | None:
+        """The normalised task parameters for a run whose first frame has ``first_features``
+        (``(F,)`` or ``(N, F)``), or ``None`` for a network without them."""
+        if self.gamma == "none":
+            return None
+        f = np.asarray(first_features, float)
+        if f.shape[-1] != self.n_features:
+            raise ValueError(f"first_features must end in {self.n_features} features, got "
+                             f"{f.shape}")
+        return self.gamma_norm.transform(f[..., :glass_feature_count(self.n_features)])
+
+
+def glass_feature_count(n_features: int) -> int:
+    """How many of the ``n_features`` crop features describe the glass crop (the first half:
+    :func:`view_regions` puts the glass crop first)."""
+    return n_features // 2
+
+
+def first_frame_context(data: PickPlaceData) -> np.ndarray:
+    """``(n_demos, F_glass)``: the glass-crop features of every demonstration's first frame."""
+    return data.sm[:, 0, :glass_feature_count(data.n_features)]
 
 
 def train_cnep(data: PickPlaceData, *, n_iters: int, seed: int = 0, width: int = 128,
                batch_size: int = 32, n_max: int = 1, m_max: int = 10, lr: float = 1e-3,
-               phase: str = "linear", feature_gain: float = 1.0,
-               cache_dir=CACHE_DIR) -> TrainedCNEP:
+               phase: str = "linear", feature_gain=1.0, gamma: str = "none",
+               gamma_to_encoder: bool = True, cache_dir=CACHE_DIR) -> TrainedCNEP:
     """Train (or load from ``cache_dir``) a CNEP on ``data``'s normalised ``SM(t)``.
 
     Each training sample conditions on ``1..n_max`` observations (default one: the controller
     conditions on the current step only) and predicts ``1..m_max`` targets.  ``phase`` is the
     time input (:func:`build_cnep`).  ``feature_gain`` multiplies the standardised image
     features, so that the scene weighs more than the pose in what the gate reads (in our
-    development trials, at gain 1 the gate split a scenario by phase; notebook 04d, Exercise 3).
+    development trials, at gain 1 the gate split a scenario by phase; notebook 04d, Exercise 3);
+    a pair ``(glass, rack)`` scales the two crops' features separately.
     One draw of times
     per batch (``shared_times``), so that the gate splits a batch by what it sees rather than by
     when (see :func:`lfdbook.training.fit`).
+
+    ``gamma="glass"`` also gives the encoder and the experts the (standardised) glass-crop
+    features of the demonstration's first frame as task parameters: where the glass stood
+    when the run began.  Through the latent alone (``"none"``) the experts learned each
+    scenario's path but not where to grasp (notebook 04d); the gate still reads the current
+    frame through ``SM(t)``, so the switching stays online.
     """
     import torch
 
@@ -984,24 +1064,42 @@ def train_cnep(data: PickPlaceData, *, n_iters: int, seed: int = 0, width: int =
     lr = check_positive_float("lr", lr)
     if phase not in PHASES:
         raise ValueError(f"phase must be one of {PHASES}, got {phase!r}")
-    if isinstance(feature_gain, bool) or not isinstance(feature_gain, int | float) or \
-            not feature_gain > 0:
-        raise ValueError(f"feature_gain must be a positive number, got {feature_gain!r}")
+    gains = feature_gain if isinstance(feature_gain, list | tuple) else (feature_gain,) * 2
+    if len(gains) != 2 or any(isinstance(g, bool) or not isinstance(g, int | float)
+                              or not g > 0 or not np.isfinite(g) for g in gains):
+        raise ValueError(f"feature_gain must be a positive number or a pair of them (glass "
+                         f"crop, rack crop), got {feature_gain!r}")
+    gains = (float(gains[0]), float(gains[1]))
+    if gamma not in GAMMAS:
+        raise ValueError(f"gamma must be one of {GAMMAS}, got {gamma!r}")
     norm = Normaliser.fit(data.sm)
-    if feature_gain != 1.0:  # standardised features scaled up: they weigh more in the input
+    if gains != (1.0, 1.0):  # standardised features scaled up: they weigh more in the input
         scale = norm.scale.copy()
-        scale[:data.n_features] /= float(feature_gain)
+        n_glass = glass_feature_count(data.n_features)
+        scale[:n_glass] /= gains[0]
+        scale[n_glass:data.n_features] /= gains[1]
         norm = Normaliser(norm.mean, scale)
-    demos = Demonstrations(norm.transform(data.sm), t=data.episodes[0].t, labels=data.labels)
+    context, gamma_norm = None, None
+    if gamma == "glass":
+        raw = first_frame_context(data)
+        gamma_norm = Normaliser.fit(raw, min_scale=1e-6)
+        context = gamma_norm.transform(raw)
+    demos = Demonstrations(norm.transform(data.sm), t=data.episodes[0].t, labels=data.labels,
+                           context=context)
     spec = {"sm": hashlib.sha1(np.ascontiguousarray(data.sm).tobytes()).hexdigest()[:16],
             "iters": n_iters, "seed": seed, "width": width, "bs": batch_size, "n_max": n_max,
             "m_max": m_max, "lr": lr, "phase": phase, "pe": PE_SIZE if phase != "linear" else 0,
-            "gain": float(feature_gain), "experts": N_EXPERTS, "schedule": "cosine",
-            "shared_times": True, "v": CACHE_VERSION}
+            "gain": gains[0] if gains[0] == gains[1] else list(gains), "experts": N_EXPERTS,
+            "schedule": "cosine", "shared_times": True, "v": CACHE_VERSION}
+    if gamma != "none":  # (absent for "none": earlier cache entries stay valid)
+        spec["gamma"] = gamma
+        if not gamma_to_encoder:
+            spec["gamma_to_encoder"] = False
 
     def train():
         torch.set_num_threads(1)
-        model = build_cnep(demos.d_y, width, seed, phase, demos.n_steps)
+        model = build_cnep(demos.d_y, width, seed, phase, demos.n_steps, demos.d_gamma,
+                           gamma_to_encoder)
         fit(model, demos, None, n_iters=n_iters, batch_size=batch_size, n_max=n_max,
             m_max=m_max, lr=lr, seed=seed, shared_times=True, lr_schedule=cosine_schedule(),
             progress=False)
@@ -1010,7 +1108,7 @@ def train_cnep(data: PickPlaceData, *, n_iters: int, seed: int = 0, width: int =
     start = time.perf_counter()
     model = cached_model("cnep", spec, train, cache_dir=cache_dir)
     return TrainedCNEP(model.eval(), norm, data.n_features, time.perf_counter() - start, seed,
-                       n_iters, data.features)
+                       n_iters, data.features, gamma, gamma_norm)
 
 
 def gate_on_demos(net: TrainedCNEP, data: PickPlaceData, stride: int = 1) -> np.ndarray:
@@ -1025,7 +1123,10 @@ def gate_on_demos(net: TrainedCNEP, data: PickPlaceData, stride: int = 1) -> np.
         obs_y = torch.tensor(y.reshape(n * m, 1, d), dtype=torch.float32)
         obs_t = torch.tensor(np.tile(t, n).reshape(-1, 1, 1), dtype=torch.float32)
         mask = torch.ones(n * m, 1, dtype=torch.bool)
-        r = net.model.encode(obs_t, obs_y, mask)
+        ctx = net.context(data.sm[:, 0, :net.n_features])
+        g = None if ctx is None else torch.tensor(np.repeat(ctx, m, axis=0)[:, None],
+                                                  dtype=torch.float32)
+        r = net.model.encode(obs_t, obs_y, mask, g)
         gate = torch.softmax(net.model.gate(r), dim=-1).numpy()
     return gate.reshape(n, m, -1)
 
@@ -1138,12 +1239,17 @@ def run_online(net: TrainedCNEP, features: PCAFeatures, schedule, glass_xy=None,
         grips.append(grip)
         glasses.append(glass)
         img = camera_view(s.render(s.full_qpos(q[None], [grip], glass[None], occ)[0]))
-        obs = norm.transform(sm_vector(features.transform(img), pose, grip))
+        feat = features.transform(img)
+        if k == 0:  # gamma="glass": where the glass stands in the first frame
+            ctx = net.context(feat)
+            ctx = None if ctx is None else torch.tensor(ctx, dtype=torch.float32).reshape(1, 1, -1)
+        obs = norm.transform(sm_vector(feat, pose, grip))
         with torch.no_grad():
             obs_y = torch.tensor(obs, dtype=torch.float32).reshape(1, 1, -1)
             obs_t = torch.full((1, 1, 1), float(t[k]))
             q_t = torch.full((1, 1, 1), float(t[min(k + 1, n_steps - 1)]))
-            mean, _, gate = model(obs_t, obs_y, torch.ones(1, 1, dtype=torch.bool), q_t)
+            mean, _, gate = model(obs_t, obs_y, torch.ones(1, 1, dtype=torch.bool), q_t,
+                                  ctx, ctx)
             e = int(gate.argmax(dim=1)[0])
             pred = norm.inverse(mean[0, e, 0].numpy().astype(float))
         experts.append(e)

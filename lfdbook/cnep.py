@@ -180,6 +180,10 @@ class CNEP(ConditionalCore):
         Coefficients of Eq. 4.2 (:class:`LossWeights`); default the author's.
     rescale_by_experts
         Apply :func:`rescaled_weights` (the author did for every run).
+    gamma_to_encoder
+        ``True`` (default): the task parameters ``gamma`` enter the encoder and the experts, as
+        in every model of the thesis; ``False``: only the experts see them, so the latent and
+        the gate read the observations alone (used in notebook 04d).
     Others
         As :class:`lfdbook.cnp.CNMP`.
     """
@@ -187,8 +191,10 @@ class CNEP(ConditionalCore):
     def __init__(self, d_y: int = 1, d_gamma: int = 0, n_experts: int = 2,
                  encoder_widths=(128, 128), latent_dim: int = 128, decoder_widths=(128, 128),
                  std_floor: float = 1e-4, phase: nn.Module | None = None,
-                 loss_weights: LossWeights | None = None, rescale_by_experts: bool = True):
-        super().__init__(d_y, d_gamma, encoder_widths, latent_dim, std_floor, phase)
+                 loss_weights: LossWeights | None = None, rescale_by_experts: bool = True,
+                 gamma_to_encoder: bool = True):
+        super().__init__(d_y, d_gamma, encoder_widths, latent_dim, std_floor, phase,
+                         gamma_to_encoder)
         self.n_experts = check_positive_int("n_experts", n_experts)
         self.decoder_widths = check_widths("decoder_widths", decoder_widths)
         self.gate = nn.Linear(self.latent_dim, self.n_experts)
@@ -261,10 +267,13 @@ class CNEP(ConditionalCore):
 
     def config(self) -> dict:
         w = self.base_weights
-        return {"class": "CNEP", **self._base_config(), "n_experts": self.n_experts,
-                "decoder_widths": list(self.decoder_widths),
-                "loss_weights": [w.rec, w.batch, w.ind],
-                "rescale_by_experts": self.rescale_by_experts}
+        out = {"class": "CNEP", **self._base_config(), "n_experts": self.n_experts,
+               "decoder_widths": list(self.decoder_widths),
+               "loss_weights": [w.rec, w.batch, w.ind],
+               "rescale_by_experts": self.rescale_by_experts}
+        if not self.gamma_to_encoder:  # (absent by default: earlier checkpoints still match)
+            out["gamma_to_encoder"] = False
+        return out
 
 
 def expert_usage(gate: np.ndarray | torch.Tensor) -> np.ndarray:

@@ -178,8 +178,13 @@ class ConditionalCore(nn.Module):
     """Encoder + masked mean shared by CNMP, PEMP and CNEP; subclasses define the decoder."""
 
     def __init__(self, d_y: int, d_gamma: int = 0, encoder_widths=(128, 128),
-                 latent_dim: int = 128, std_floor: float = 1e-4, phase: nn.Module | None = None):
+                 latent_dim: int = 128, std_floor: float = 1e-4, phase: nn.Module | None = None,
+                 gamma_to_encoder: bool = True):
         super().__init__()
+        if not isinstance(gamma_to_encoder, bool):
+            raise TypeError(f"gamma_to_encoder must be a bool, got {gamma_to_encoder!r}")
+        #: whether the encoder sees gamma too (default) or only the decoder does
+        self.gamma_to_encoder = gamma_to_encoder
         self.d_y = check_positive_int("d_y", d_y)
         self.d_gamma = check_positive_int("d_gamma", d_gamma, minimum=0)
         self.encoder_widths = check_widths("encoder_widths", encoder_widths)
@@ -190,7 +195,8 @@ class ConditionalCore(nn.Module):
         if self.d_phase + self.d_gamma == 0:
             raise ValueError("a model without a phase (NoPhase) needs task parameters: "
                              "d_gamma must be at least 1")
-        self.encoder = mlp(self.d_phase + self.d_gamma + self.d_y, self.encoder_widths,
+        d_enc_gamma = self.d_gamma if self.gamma_to_encoder else 0
+        self.encoder = mlp(self.d_phase + d_enc_gamma + self.d_y, self.encoder_widths,
                            self.latent_dim)
 
     # -- the pieces -----------------------------------------------------------------------
@@ -202,7 +208,9 @@ class ConditionalCore(nn.Module):
 
     def encode(self, obs_t, obs_y, obs_mask, obs_gamma=None) -> torch.Tensor:
         """Observations -> one latent representation per trajectory, ``r`` (B, latent)."""
-        x = torch.cat([self._features(obs_t, obs_gamma), obs_y], dim=-1)
+        feats = (self._features(obs_t, obs_gamma) if self.gamma_to_encoder
+                 else self.phase(obs_t))
+        x = torch.cat([feats, obs_y], dim=-1)
         return masked_mean(self.encoder(x), obs_mask)
 
     def query_input(self, r, query_t, query_gamma=None) -> torch.Tensor:

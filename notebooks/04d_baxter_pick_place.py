@@ -41,8 +41,10 @@
 # grasping is kinematic (no friction, the glass is attached when the gripper closes in the
 # right place); the image features are principal components of two crops of the rendered
 # images rather than a pretrained network's; the demonstrations are scripted, and checked
-# for collisions; and the controller limits how far one command may move the gripper. Each
-# point is explained where it comes up.
+# for collisions; a glass let go just above the rack drops onto it; the experts are also told
+# where the glass stood in the first camera frame (task parameters $\gamma$); and the
+# controller limits how far one command may move the gripper. Each point is explained where
+# it comes up.
 
 # %% tags=["parameters"]
 PROFILE = "quick"
@@ -157,7 +159,13 @@ plt.show()
 #   `GRASP_TOL_ROT` of that grasp's orientation, the glass's pose relative to the gripper at
 #   that instant is stored, and from then on the glass pose is the gripper pose times that
 #   offset: it moves rigidly with the hand;
-# * when the gripper **opens** the glass stays where it is;
+# * when the gripper **opens** the glass stays where it is, with one exception: a glass
+#   upside down over the rack top and at most `SETTLE_MAX` above it drops straight down onto
+#   it (`pp.settle`). The demonstrator lets go of a glass it puts `RELEASE_DROP` above the
+#   rack, as a person does. Lowered kinematically all the way, a glass held a few
+#   millimetres off its demonstrated grip would be pushed into the rack, where a real arm
+#   (Baxter's joints are compliant) would give way or the glass would slip in the fingers;
+#   the penetration check below would call that a collision;
 # * a run **succeeds** when the glass ends released within `PLACE_TOL_POS` of the target
 #   place and with its axis within `PLACE_TOL_ROT` of the place's (right side up on a hook,
 #   upside down on top), and that place was free.
@@ -185,7 +193,18 @@ above[2] += 0.03
 miss.step(above, 1.0)
 miss.step(above, 0.0)
 print("closed 3 cm above the rim -> held:", miss.held)
+put = pp.GlassSim(g_nominal)
+put.step(stem, 1.0)
+put.step(stem, 0.0)
+above_put = pp.place_pose("Put #1")
+above_put[2] += pp.RELEASE_DROP
+put.step(pp.pose_mul(above_put, pp.GRASPS["stem"]), 0.0)
+put.step(pp.pose_mul(above_put, pp.GRASPS["stem"]), 1.0)
+print(f"let go {1000 * pp.RELEASE_DROP:.0f} mm above Put #1 -> rests "
+      f"{1000 * (put.pose[2] - pp.place_pose('Put #1')[2]):.1f} mm above its place, on",
+      pp.placement(put.pose))
 assert sim.grasp == "rim" and pp.placement(end_pose) == "Hang #1" and not miss.held
+assert put.grasp == "stem" and abs(put.pose[2] - pp.place_pose("Put #1")[2]) < 1e-12
 
 # %% [markdown]
 # ## Demonstrations
@@ -193,7 +212,8 @@ assert sim.grasp == "rim" and pp.placement(end_pose) == "Hang #1" and not miss.h
 # `pp.demonstrate(scenario, rng)` scripts what a demonstrator would do: from the start pose,
 # approach the grasp point along the gripper's axis (from above for the rim, from the side for
 # the stem), close, lift, carry (for a put, rolling the wrist by 180° on the way so that the
-# glass arrives upside down), lower onto the place, open and back off. The via points are
+# glass arrives upside down), lower onto the place (for a put, to `RELEASE_DROP` above the
+# rack top), open and back off. The via points are
 # joined by minimum-jerk segments in position and spherical interpolation in orientation; the
 # gripper opening is interpolated the same way. Each demonstration draws the glass position
 # (±3.5 cm around the nominal spot) and the demonstrator's variation (start ±1.5 cm, via-point
@@ -375,6 +395,16 @@ plt.show()
 #   instead of by scene. The features are therefore scaled by `feature_gain` = 3 after
 #   standardising, so that what the camera sees weighs more in the representation that the
 #   gate reads. (In the thesis, 1280 feature dimensions stood against 8.)
+# * **Where the glass is, given to the experts directly.** With only the latent, the experts
+#   learned each scenario's path but not where to grasp: in the previous version of this
+#   notebook (full profile, 3 seeds) the median closing error was 27.8 mm, as large as a
+#   blind controller's 26.3 mm, and 6 of 60 single runs succeeded. The glass-crop features of
+#   the run's **first** camera frame (where the glass stood when the run began) now also
+#   enter the encoder and every expert as task parameters $\gamma$ (`gamma="glass"`; the
+#   CNEP's `d_gamma`, as the CNP of Chapter 3 takes its task parameters). The current frame
+#   still reaches the gate through $SM(t)$ at every step, so the expert switching stays online;
+#   what $\gamma$ adds is a memory of one picture taken at the start. Exercise 3 trains with
+#   `gamma="none"`.
 #
 # Which expert answers which scenario is read off the trained gate: conditioned on every single
 # step of a scenario's demonstrations, the gate's argmax votes, and the majority names the
@@ -416,7 +446,8 @@ for seed in CFG["seeds"]:
 # demonstrations). For the grasp we also print the **closing error**: the distance from the
 # grip site, when the gripper closes, to the grasp point of the glass where it actually stands,
 # and to the grasp point of a glass at the nominal spot (a "blind" controller that ignored
-# the camera would close there).
+# the camera would close there). At run time $\gamma$ is computed from the features of the
+# run's first frame.
 #
 # First, each scenario on its own, glass at a new random position, no changes:
 
@@ -439,6 +470,23 @@ def closing_error(ep, grasp):
             1000 * np.linalg.norm(ep.pose[k, :3] - nominal[:3]), blind)
 
 
+def failure(ep):
+    """Why a run failed, in a few words (``"success"`` when it did not)."""
+    if ep.success:
+        return "success"
+    if ep.grasp is None:
+        return "no grasp"
+    if not ep.info["collision_free"]:
+        w = max(ep.info["penetration_worst"].values(), key=lambda v: v["depth"])
+        who = "glass" if w["pair"][0].startswith("glass") else "arm"
+        other = next((n for n in ("occupier", "hook") if w["pair"][1].startswith(n)),
+                     w["pair"][1])
+        return f"{who} into {other}"
+    if ep.final_place != ep.target:
+        return "not on the target"
+    return "other"
+
+
 run_rng = np.random.default_rng(SEED + 1000)
 single = {k: [] for k in range(4)}
 for seed, net in nets.items():
@@ -451,11 +499,16 @@ for seed, net in nets.items():
             print(f"seed {seed}, scenario {k}: closed {err_true:.0f} mm from the grasp point "
                   f"({err_nom:.0f} mm from the nominal one), grasped at the {ep.grasp}, ended "
                   f"on {ep.final_place} (target {ep.target}), penetration "
-                  f"{ep.info['penetration_mm']:.1f} mm -> {ep.success}; experts "
+                  f"{ep.info['penetration_mm']:.1f} mm -> {failure(ep)}; experts "
                   f"{pp.expert_segments(ep.experts)}")
 single_rate = {k: float(np.mean([ep.success for ep in v])) for k, v in single.items()}
 print("success per scenario:", {k: f"{sum(ep.success for ep in v)}/{len(v)}"
                                 for k, v in single.items()})
+causes = {}
+for v in single.values():
+    for ep in v:
+        causes[failure(ep)] = causes.get(failure(ep), 0) + 1
+print("outcomes of all single runs:", dict(sorted(causes.items(), key=lambda kv: -kv[1])))
 close_err = np.array([closing_error(ep, pp.SCENARIOS[k].grasp) for k, v in single.items()
                       for ep in v])
 closed = close_err[np.isfinite(close_err[:, 0])]
@@ -482,24 +535,29 @@ if len(closed):
 # one that ignores the camera closes near the nominal one, as the blind baseline does. The
 # next cell looks closer, without the feedback loop: a scripted demonstration with the glass
 # at a corner of the square (3 cm from the nominal spot in x and y), and the network
-# conditioned on its true observation a few steps before the gripper closes. We print how far
-# the one-step prediction lands from the demonstration's next pose, how much it moves when
-# the glass-crop features are replaced by those of a glass at the nominal spot, and how far
-# apart the two demonstrations' next poses are (what the prediction would have to follow).
+# conditioned on its true observation (and $\gamma$ from its first frame) a few steps before
+# the gripper closes. We print how far the one-step prediction lands from the demonstration's
+# next pose, how much it moves when the glass-crop features (in $SM(t)$ and in $\gamma$) are
+# replaced by those of a glass at the nominal spot, and how far apart the two demonstrations'
+# next poses are (what the prediction would have to follow).
 
 # %%
 net0 = nets[CFG["seeds"][0]]
 corner = np.asarray(pp.GLASS_XY) + 0.9 * pp.GLASS_JITTER
 
 
-def one_step(net, sm, t0, t1):
+def one_step(net, sm, t0, t1, first):
+    """The prediction for t1 from one observation ``sm`` at t0; ``first``: the features of the
+    run's first frame (for gamma)."""
     import torch
 
     y = torch.tensor(net.normaliser.transform(sm), dtype=torch.float32).reshape(1, 1, -1)
+    ctx = net.context(first)
+    g = None if ctx is None else torch.tensor(ctx, dtype=torch.float32).reshape(1, 1, -1)
     with torch.no_grad():
         mean, _, gate = net.model(torch.full((1, 1, 1), float(t0)), y,
                                   torch.ones(1, 1, dtype=torch.bool),
-                                  torch.full((1, 1, 1), float(t1)))
+                                  torch.full((1, 1, 1), float(t1)), g, g)
     e = int(gate.argmax(dim=1)[0])
     return net.normaliser.inverse(mean[0, e, 0].numpy().astype(float))
 
@@ -512,13 +570,15 @@ for k in (0, 1):
     f_c = feats.transform(pp.episode_images(ep_c))
     f_n = feats.transform(pp.episode_images(ep_n))
     kc = int(np.argmax(ep_c.gripper < 0.5))
+    first_swapped = f_c[0].copy()
+    first_swapped[:nf // 2] = f_n[0, :nf // 2]
     for j in (kc - 8, kc - 4, kc - 1):
         swapped = f_c[j].copy()
         swapped[:nf // 2] = f_n[j, :nf // 2]
         a = one_step(net0, pp.sm_vector(f_c[j], ep_c.pose[j], ep_c.gripper[j]), ep_c.t[j],
-                     ep_c.t[j + 1])
+                     ep_c.t[j + 1], f_c[0])
         b = one_step(net0, pp.sm_vector(swapped, ep_c.pose[j], ep_c.gripper[j]), ep_c.t[j],
-                     ep_c.t[j + 1])
+                     ep_c.t[j + 1], first_swapped)
         follow.append([1000 * np.linalg.norm(a[nf:nf + 3] - ep_c.pose[j + 1, :3]),
                        1000 * np.linalg.norm(a[nf:nf + 3] - b[nf:nf + 3]),
                        1000 * np.linalg.norm(ep_c.pose[j + 1, :3] - ep_n.pose[j + 1, :3])])
@@ -526,23 +586,28 @@ for k in (0, 1):
               f"the next pose; nominal glass features move it {follow[-1][1]:.1f} mm; the two "
               f"demonstrations differ by {follow[-1][2]:.1f} mm")
 follow = np.array(follow)
-ignores_glass = bool(np.median(follow[:, 1]) < 0.5 * np.median(follow[:, 2]))
-print("check: the prediction moves less than half as much as the demonstrations differ when "
-      "the glass is moved (medians):", ignores_glass)
+follows_glass = bool(np.median(follow[:, 1]) >= 0.5 * np.median(follow[:, 2]))
+print("check: the prediction moves at least half as much as the demonstrations differ when "
+      "the glass is moved (medians):", follows_glass)
 
 # %% [markdown]
-# Where that check is True (and the one-step error is about as large as the distance between
-# the two demonstrations), the network, even when shown the true observation, predicts roughly
-# the path it learned for the scenario's nominal glass: it neither follows the features nor
-# the offset of its own current pose. The glass position is a small part of the variation
-# of $SM(t)$ (a few centimetres against half a metre of motion over a run), and with 40
-# demonstrations and the thesis' training objective (predict any time from one to five
-# observations) the network in this budget learns the scenario's path and the gate, but not
-# the fine dependence on where the glass stands. Grasps then succeed only for glasses near the
-# nominal spot, and the single-run rates above, not the expert switching, are what limits the
-# claim. What we tried without success before settling on this setup (not re-run here):
-# whole-image PCA with 16 or 32 components, conditioning on one observation only in training
-# (`n_max=1`), and equal weights for features and pose (`feature_gain=1`).
+# Where that check is True, the prediction follows the glass: moving the glass features to
+# those of the nominal spot moves the predicted next pose by about as much as the two
+# demonstrations differ, and the one-step error is a fraction of that. In the previous version
+# of this notebook, without $\gamma$, the same check came out the other way (the prediction
+# moved by 1-10 mm where the demonstrations differed by 40): the glass position is a small part
+# of the variation of $SM(t)$ (a few centimetres against half a metre of motion over a run),
+# and through the averaged latent alone the network learned each scenario's path and the gate
+# but not the fine dependence on where the glass stands. What else we tried then, without
+# success (not re-run here): whole-image PCA with 16 or 32 components, conditioning on one
+# observation only in training (`n_max=1`), and equal weights for features and pose
+# (`feature_gain=1`).
+#
+# What is left of the closing error (printed above) is carried into the hand: the glass keeps
+# the offset it had when the fingers closed, so a glass taken 8 mm off its demonstrated grip
+# arrives 8 mm off at the rack, and slightly tilted when the gripper was. Most failed single
+# runs fail there, when the bowl touches the rack or a hook while the glass is hung or put,
+# not at the grasp and not in the gate (the per-run lines above name the deepest contact).
 
 # %% [markdown]
 # ## Changing the scene twice during a run (Figure 4.16)
@@ -579,7 +644,7 @@ for seed, net in nets.items():
         print(f"seed {seed} run {i}: scenarios {[c for _, c in sched]} changed at steps "
               f"{[k for k, _ in sched[1:]]}; experts {pp.expert_segments(ep.experts)}; "
               f"latency {lat} steps; grasp {ep.grasp}, ended on {ep.final_place} "
-              f"(target {ep.target}) -> {ep.success}")
+              f"(target {ep.target}) -> {failure(ep)}")
 dt = pp.DURATION / (CFG["n_steps"] - 1)
 switched = [lat for r in switch_runs for lat in r["latency"]]
 ok_switch = [lat is not None for lat in switched]
@@ -731,7 +796,8 @@ print(f"wall time {time.perf_counter() - notebook_start:.1f} s")
 #   change the scene by moving, not by recompiling.
 # * A glass is held when the gripper closes within a tolerance of its rim or stem; it then
 #   moves rigidly with the hand and stays where it is released. Success means released on the
-#   right, free place, right side up on a hook or upside down on top.
+#   right, free place, right side up on a hook or upside down on top; a glass let go just
+#   above the rack top drops onto it, level.
 # * 40 scripted demonstrations, executed through IK, all succeed; the rim grasp comes from
 #   above and the stem grasp from the side, and putting a glass upside down means rolling the
 #   wrist by half a turn on the way.
@@ -744,11 +810,12 @@ print(f"wall time {time.perf_counter() - notebook_start:.1f} s")
 #   linear read-out of the glass position to a few millimetres (printed above); the closing
 #   error of the controller, against the true and the nominal grasp point, shows how much of
 #   that the CNEP uses.
-# * CNEP with four experts, conditioned at every step on the current observation only, runs as
-#   an online controller. The printed tables above give, for this profile, how each scenario
-#   fares alone (with counts), whether the gate's experts map one-to-one onto the scenarios,
-#   how often a run with two scene changes follows both changes and places the glass, and
-#   after how many steps the new expert takes over.
+# * CNEP with four experts, conditioned at every step on the current observation (and, through
+#   $\gamma$, on where the glass stood in the first frame), runs as an online controller.
+#   The printed tables above give, for this profile, how each scenario fares alone (with
+#   counts and the cause of each failure), whether the gate's experts map one-to-one onto the
+#   scenarios, how often a run with two scene changes follows both changes and places the
+#   glass, and after how many steps the new expert takes over.
 #
 # ## Exercises
 #
@@ -762,6 +829,9 @@ print(f"wall time {time.perf_counter() - notebook_start:.1f} s")
 # 3. Train with `feature_gain=1` (the features on the same scale as the pose) and print the
 #    expert map. Which scenarios share an expert, and at which step of their demonstrations
 #    does the gate change its mind? Then try `phase="linear"`: where do the runs fail?
+#    Finally `gamma="none"` (the glass only through the latent, as in the previous version of
+#    this notebook) and `gamma_to_encoder=False` ($\gamma$ for the experts only, the gate
+#    blind to it): print the closing errors and the expert maps of both.
 # 4. Change the scene a third time, after the glass is on its place. What should a controller
 #    do then, and what does this one do?
 # 5. Remove the rate limit (`pp.MAX_STEP_POS = pp.MAX_STEP_ROT = np.inf`). Where in a switching

@@ -50,6 +50,40 @@ def test_kinematic_grasp_follows_and_releases():
     assert np.allclose(sim.step(again, 1.0), left) and not sim.held
 
 
+def test_a_glass_let_go_just_above_the_rack_settles_onto_it():
+    put = pp.place_pose("Put #2")
+    for drop in (pp.RELEASE_DROP, pp.SETTLE_MAX):
+        above = put.copy()
+        above[2] += drop
+        assert np.allclose(pp.settle(above), put, atol=1e-12)
+    tilted = put.copy()
+    tilted[2] += pp.RELEASE_DROP
+    tilted[3:] = pp.quat_mul(pp.axis_angle_quat([0.6, 0.8, 0.0], np.deg2rad(12.0)), put[3:])
+    assert np.allclose(pp.settle(tilted), put, atol=1e-9)  # lands on its rim, level
+    tilted[3:] = pp.quat_mul(pp.axis_angle_quat([1.0, 0.0, 0.0], np.deg2rad(30.0)), put[3:])
+    assert np.allclose(pp.settle(tilted), tilted)  # beyond PLACE_TOL_ROT: not settled
+    too_high = put.copy()
+    too_high[2] += pp.SETTLE_MAX + 0.005
+    assert np.allclose(pp.settle(too_high), too_high)  # too high: stays (and misses the place)
+    upright = too_high.copy()
+    upright[2] = put[2] - pp.GLASS_H + 0.01
+    upright[3:] = pp.QUAT_UP
+    assert np.allclose(pp.settle(upright), upright)  # right side up: not a put
+    beside = put.copy()
+    beside[:3] += [0.0, 2 * pp.RACK_HALF[1], 0.01]
+    assert np.allclose(pp.settle(beside), beside)  # not over the rack
+    assert np.allclose(pp.settle(pp.place_pose("Hang #1")), pp.place_pose("Hang #1"))
+    # through the kinematic grasp: closed at the stem, opened above Put #2
+    g0 = pp.glass_start()
+    sim = pp.GlassSim(g0)
+    sim.step(pp.grasp_point(g0, "stem"), 0.0)
+    above = put.copy()
+    above[2] += pp.RELEASE_DROP
+    grip = pp.pose_mul(above, pp.GRASPS["stem"])
+    assert np.allclose(sim.step(grip, 0.0), above, atol=1e-9)
+    assert np.allclose(sim.step(grip, 1.0), put, atol=1e-9) and pp.placement(sim.pose) == "Put #2"
+
+
 def test_closing_away_from_the_glass_grasps_nothing():
     g0 = pp.glass_start()
     grip = pp.grasp_point(g0, "stem")
@@ -182,7 +216,7 @@ def test_bad_inputs():
 class _StandStill:
     """A stand-in model: every expert predicts the observation itself with the gripper open."""
 
-    def __call__(self, obs_t, obs_y, mask, q_t):
+    def __call__(self, obs_t, obs_y, mask, q_t, obs_gamma=None, query_gamma=None):
         import torch
 
         mean = obs_y[:, None].repeat(1, pp.N_EXPERTS, 1, 1).clone()
@@ -236,3 +270,45 @@ def test_online_controller_runs_and_records_the_gate(tmp_path):
     assert not fail.success and fail.grasp is None and fail.info["close_step"] is None
     with pytest.raises(ValueError, match="feature_gain"):
         pp.train_cnep(data, n_iters=1, feature_gain=0.0, cache_dir=None)
+    with pytest.raises(ValueError, match="gamma"):
+        pp.train_cnep(data, n_iters=1, gamma="rack", cache_dir=None)
+
+
+def test_glass_task_parameters_come_from_the_first_frame(tmp_path):
+    import torch
+
+    data = pp.pick_place_dataset(1, 20, 4, data_seed=3, cache_dir=tmp_path)
+    net = pp.train_cnep(data, n_iters=3, seed=0, width=16, n_max=2, gamma="glass",
+                        cache_dir=tmp_path)
+    assert net.gamma == "glass" and net.model.d_gamma == pp.glass_feature_count(4) == 2
+    ctx = net.context(data.sm[:, 0, :4])
+    assert ctx.shape == (4, 2) and np.allclose(ctx.mean(axis=0), 0.0, atol=1e-9)
+    assert np.allclose(ctx, pp.first_frame_context(data) / net.gamma_norm.scale
+                       - net.gamma_norm.mean / net.gamma_norm.scale)
+    with pytest.raises(ValueError, match="first_features"):
+        net.context(np.zeros(3))
+    # a pair of gains scales the glass crop's and the rack crop's features separately
+    pair = pp.train_cnep(data, n_iters=1, width=16, n_max=2, feature_gain=(1.0, 4.0),
+                         cache_dir=None)
+    plain = pp.train_cnep(data, n_iters=1, width=16, n_max=2, cache_dir=None)
+    assert np.allclose(pair.normaliser.scale[:2], plain.normaliser.scale[:2])
+    assert np.allclose(pair.normaliser.scale[2:4] * 4.0, plain.normaliser.scale[2:4])
+    for bad in ((1.0,), (1.0, 0.0), (1.0, np.inf)):
+        with pytest.raises(ValueError, match="feature_gain"):
+            pp.train_cnep(data, n_iters=1, feature_gain=bad, cache_dir=None)
+    assert pp.train_cnep(data, n_iters=3, seed=0, width=16, n_max=2,
+                         cache_dir=tmp_path).context(data.sm[0, 0, :4]) is None
+    # gamma reaches the experts: two glass positions, the same observation otherwise
+    y = torch.tensor(net.normaliser.transform(data.sm[0, 5]), dtype=torch.float32)
+    t0, t1 = torch.full((1, 1, 1), 0.25), torch.full((1, 1, 1), 0.3)
+    mask = torch.ones(1, 1, dtype=torch.bool)
+    outs = []
+    with torch.no_grad():
+        for c in ctx[:2]:
+            g = torch.tensor(c, dtype=torch.float32).reshape(1, 1, -1)
+            outs.append(net.model(t0, y.reshape(1, 1, -1), mask, t1, g, g)[0])
+    assert not torch.allclose(outs[0], outs[1])
+    ep = pp.run_online(net, data.features, [(0, 2)], n_steps=20)
+    assert ep.gates.shape == (20, pp.N_EXPERTS)
+    gates = pp.gate_on_demos(net, data)
+    assert gates.shape == (4, 20, pp.N_EXPERTS) and np.allclose(gates.sum(-1), 1.0)

@@ -291,3 +291,31 @@ def test_linear_and_positional_phase_and_pe_cnep_round_trip(tmp_path):
     assert loaded.phase.config() == {"kind": "linear+positional", "dim": 6, "scale": 50.0,
                                      "base": 10000.0}
     np.testing.assert_array_equal(loaded.predict(obs_t, obs_y, q).mean, before.mean)
+
+
+def test_cnep_gamma_for_the_decoder_only(tmp_path):
+    """``gamma_to_encoder=False``: the task parameters reach the experts but not the encoder,
+    so the latent and the gate ignore them; the setting survives a checkpoint."""
+    from lfdbook.training import load_model, save_checkpoint
+
+    torch.manual_seed(0)
+    model = CNEP(d_y=2, d_gamma=3, n_experts=2, encoder_widths=(16,), latent_dim=16,
+                 decoder_widths=(16,), gamma_to_encoder=False)
+    assert model.encoder[0].in_features == 1 + 2
+    x = _inputs(b=2, n=3)
+    g1, g2 = torch.randn(2, 3, 3), torch.randn(2, 3, 3)
+    q1, q2 = torch.randn(2, 5, 3), torch.randn(2, 5, 3)
+    r1 = model.encode(x["obs_t"], x["obs_y"], x["obs_mask"], g1)
+    r2 = model.encode(x["obs_t"], x["obs_y"], x["obs_mask"], g2)
+    torch.testing.assert_close(r1, r2)
+    m1, _, gate1 = model(**x, obs_gamma=g1, query_gamma=q1)
+    m2, _, gate2 = model(**x, obs_gamma=g2, query_gamma=q2)
+    torch.testing.assert_close(gate1, gate2)
+    assert not torch.allclose(m1, m2)
+    assert model.config()["gamma_to_encoder"] is False
+    assert "gamma_to_encoder" not in CNEP(d_y=2, d_gamma=3).config()
+    loaded = load_model(save_checkpoint(tmp_path / "dec", model))
+    assert loaded.gamma_to_encoder is False
+    torch.testing.assert_close(loaded(**x, obs_gamma=g1, query_gamma=q1)[0], m1)
+    with pytest.raises(TypeError, match="gamma_to_encoder"):
+        CNEP(d_y=2, d_gamma=3, gamma_to_encoder="no")
