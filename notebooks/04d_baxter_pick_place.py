@@ -55,6 +55,7 @@ import time
 
 import matplotlib.pyplot as plt
 import numpy as np
+import torch
 from IPython.display import display
 
 from lfdbook import baxter_pick_place as pp
@@ -603,11 +604,64 @@ print("check: the prediction moves at least half as much as the demonstrations d
 # observation only in training (`n_max=1`), and equal weights for features and pose
 # (`feature_gain=1`).
 #
-# What is left of the closing error (printed above) is carried into the hand: the glass keeps
-# the offset it had when the fingers closed, so a glass taken 8 mm off its demonstrated grip
-# arrives 8 mm off at the rack, and slightly tilted when the gripper was. Most failed single
-# runs fail there, when the bowl touches the rack or a hook while the glass is hung or put,
-# not at the grasp and not in the gate (the per-run lines above name the deepest contact).
+# What is left after the grasp is carried into the hand: the glass keeps the pose it had in
+# the gripper when the fingers closed, so a glass taken 8 mm or 10 degrees off its
+# demonstrated grip arrives that far off at the rack. The outcome counts above say where the
+# failed single runs end: no grasp (closed beyond `GRASP_TOL_POS` or `GRASP_TOL_ROT`), released
+# too far from the target place or too tilted for it (`PLACE_TOL_POS`, `PLACE_TOL_ROT`), or a
+# contact. The next cell separates the network from the loop for the gripper's
+# **orientation**: the error of the one-step prediction when the network is shown the
+# demonstrations' own observations before the grasp (teacher forcing), against the
+# orientation error at the moment the closed-loop runs above closed the gripper.
+
+# %%
+nf = net0.n_features
+idx = np.arange(20 * CFG["n_steps"] // 100, np.argmax(eps[0].gripper < 0.5))
+tf_err = {"rim": [], "stem": []}
+with torch.no_grad():
+    for i, ep_i in enumerate(eps):
+        y = torch.tensor(net0.normaliser.transform(data.sm[i, idx]), dtype=torch.float32)
+        ctx = net0.context(data.sm[i, 0, :nf])
+        g = None if ctx is None else torch.tensor(ctx, dtype=torch.float32).expand(
+            len(idx), 1, -1)
+        mean, _, gate = net0.model(torch.tensor(ep_i.t[idx], dtype=torch.float32)[:, None, None],
+                                   y[:, None], torch.ones(len(idx), 1, dtype=torch.bool),
+                                   torch.tensor(ep_i.t[idx + 1],
+                                                dtype=torch.float32)[:, None, None], g, g)
+        best = mean[torch.arange(len(idx)), gate.argmax(dim=1), 0].numpy().astype(float)
+        q_pred = net0.normaliser.inverse(best)[:, nf + 3:nf + 7]
+        q_pred /= np.linalg.norm(q_pred, axis=1, keepdims=True)
+        tf_err[pp.SCENARIOS[ep_i.scenario].grasp] += np.degrees(
+            quat_angle(q_pred, ep_i.pose[idx + 1, 3:])).tolist()
+seed0_runs = {k: v[:CFG["n_single"]] for k, v in single.items()}  # the first seed's runs
+for grasp in ("rim", "stem"):
+    cl = [np.degrees(quat_angle(ep.pose[ep.info["close_step"], 3:],
+                                pp.grasp_point(pp.glass_start(ep.info["glass_xy"]), grasp)[3:]))
+          for k, v in seed0_runs.items() if pp.SCENARIOS[k].grasp == grasp for ep in v
+          if ep.info["close_step"] is not None]
+    print(f"{grasp} grasp, seed {CFG['seeds'][0]}: teacher-forced one-step orientation error "
+          f"before the grasp median {np.median(tf_err[grasp]):.2f} deg, largest "
+          f"{np.max(tf_err[grasp]):.2f} deg, above 5 deg in "
+          f"{np.mean(np.array(tf_err[grasp]) > 5):.0%} of the steps; closed loop, at closing: "
+          f"median "
+          f"{np.median(cl) if cl else np.nan:.1f} deg, largest {np.max(cl) if cl else np.nan:.1f}"
+          f" deg over {len(cl)} runs")
+
+# %% [markdown]
+# In our full run (and in quick, which trains the same seed 0) the teacher-forced median is a
+# fraction of a degree for both grasps, and the closed-loop error at closing is a fraction of
+# a degree for the rim but several degrees, at worst tens, for the stem. Two things show
+# here. First, the large teacher-forced errors (65-76 degrees, in 15 % of the stem steps)
+# come, in our development check of seed 0, almost all from scenario 1 and its expert, which
+# also answers scenario 2 (rim): for some of the stem demonstrations that shared expert turns
+# the gripper to an orientation no demonstration has. Second, where
+# the network is right on the demonstrations and still drifts on its own, it has learned the
+# demonstrations but not how to get back to them: its small errors take the arm to states the
+# 40 demonstrations never visited (other glass positions, other wrist angles on the way), and
+# the stem approach, which turns the wrist by about 70 degrees, drifts from there. This is
+# the compounding error of behaviour cloning, not something the camera features cause; the
+# usual remedies (noise on the demonstrations' states during training, or corrective
+# demonstrations) go beyond what the thesis did, and we leave them to Exercise 6.
 
 # %% [markdown]
 # ## Changing the scene twice during a run (Figure 4.16)
@@ -836,3 +890,7 @@ print(f"wall time {time.perf_counter() - notebook_start:.1f} s")
 #    do then, and what does this one do?
 # 5. Remove the rate limit (`pp.MAX_STEP_POS = pp.MAX_STEP_ROT = np.inf`). Where in a switching
 #    run does the commanded pose jump, and does the run still succeed?
+# 6. Make the controller robust to its own drift: record extra demonstrations that start from
+#    perturbed states along the stem approach (a scripted demonstrator can start anywhere),
+#    or add noise to the observed pose during training, and compare the closing orientation
+#    error of the stem runs with the one printed above.

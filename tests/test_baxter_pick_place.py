@@ -312,3 +312,30 @@ def test_glass_task_parameters_come_from_the_first_frame(tmp_path):
     assert ep.gates.shape == (20, pp.N_EXPERTS)
     gates = pp.gate_on_demos(net, data)
     assert gates.shape == (4, 20, pp.N_EXPERTS) and np.allclose(gates.sum(-1), 1.0)
+
+
+def test_committed_full_results_match_the_chapter():
+    """The committed full-profile run (3 seeds; 20 single and 10 switching runs per seed): the
+    controller closes the gripper at most half as far from the glass as a blind one would, at
+    least half of the switching runs succeed, at least 3/4 of the scene changes are followed
+    within two frames, and the claim row agrees with its own rule (every scenario >= 80 %,
+    switching >= 80 %, every expert map one-to-one)."""
+    import json
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "results" / "baxter_pick_place.json"
+    data = json.loads(path.read_text())
+    assert data["experiment"] == "baxter_pick_place" and data["profile"] == "full"
+    assert data["seeds"] == [0, 1, 2]
+    rows = {(r["method"], r["dataset"], r["metric"]): r for r in data["rows"]}
+    close = rows["CNEP-4", "single_runs", "closing_error_mm"]["mean"]
+    blind = rows["blind (nominal grasp point)", "single_runs", "closing_error_mm"]["mean"]
+    assert close <= 0.5 * blind and close < 1000 * pp.GRASP_TOL_POS
+    switch = rows["CNEP-4", "switching_runs", "success_rate"]["mean"]
+    assert 0.5 <= switch <= 1.0
+    assert rows["CNEP-4", "switching_runs", "switched_fraction"]["mean"] >= 0.75
+    assert rows["CNEP-4", "switching_runs", "switch_latency_s"]["mean"] <= 2 * pp.DURATION / 99
+    scen = [rows["CNEP-4", f"scenario_{k}", "success_rate"]["mean"] for k in range(4)]
+    one_to_one = rows["CNEP-4", "expert_map", "one_to_one"]["mean"]
+    rule = min(scen) >= 0.8 and switch >= 0.8 and one_to_one == 1.0
+    assert rows["CNEP-4", "pick_and_place", "claim"]["mean"] == float(rule)
