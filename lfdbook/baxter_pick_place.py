@@ -1026,7 +1026,8 @@ def first_frame_context(data: PickPlaceData) -> np.ndarray:
 def train_cnep(data: PickPlaceData, *, n_iters: int, seed: int = 0, width: int = 128,
                batch_size: int = 32, n_max: int = 1, m_max: int = 10, lr: float = 1e-3,
                phase: str = "linear", feature_gain=1.0, gamma: str = "none",
-               gamma_to_encoder: bool = True, cache_dir=CACHE_DIR) -> TrainedCNEP:
+               gamma_to_encoder: bool = True, pose_noise=0.0,
+               cache_dir=CACHE_DIR) -> TrainedCNEP:
     """Train (or load from ``cache_dir``) a CNEP on ``data``'s normalised ``SM(t)``.
 
     Each training sample conditions on ``1..n_max`` observations (default one: the controller
@@ -1044,6 +1045,11 @@ def train_cnep(data: PickPlaceData, *, n_iters: int, seed: int = 0, width: int =
     when the run began.  Through the latent alone (``"none"``) the experts learned each
     scenario's path but not where to grasp (notebook 04d); the gate still reads the current
     frame through ``SM(t)``, so the switching stays online.
+
+    ``pose_noise`` (a std, or ``(position, quaternion)`` stds, on the normalised pose) adds
+    Gaussian noise to the observed pose of every training sample but not to its targets
+    (:func:`lfdbook.training.fit`'s ``obs_noise``): off in :data:`RECIPE`; notebook 04d,
+    Exercise 6.
     """
     import torch
 
@@ -1072,6 +1078,12 @@ def train_cnep(data: PickPlaceData, *, n_iters: int, seed: int = 0, width: int =
     gains = (float(gains[0]), float(gains[1]))
     if gamma not in GAMMAS:
         raise ValueError(f"gamma must be one of {GAMMAS}, got {gamma!r}")
+    pn = pose_noise if isinstance(pose_noise, list | tuple) else (pose_noise,) * 2
+    if len(pn) != 2 or any(isinstance(v, bool) or not isinstance(v, int | float)
+                           or not 0 <= v < np.inf for v in pn):
+        raise ValueError(f"pose_noise must be a non-negative number or a pair of them "
+                         f"(position, quaternion), got {pose_noise!r}")
+    pn = (float(pn[0]), float(pn[1]))
     norm = Normaliser.fit(data.sm)
     if gains != (1.0, 1.0):  # standardised features scaled up: they weigh more in the input
         scale = norm.scale.copy()
@@ -1095,6 +1107,12 @@ def train_cnep(data: PickPlaceData, *, n_iters: int, seed: int = 0, width: int =
         spec["gamma"] = gamma
         if not gamma_to_encoder:
             spec["gamma_to_encoder"] = False
+    noise = None
+    if max(pn) > 0:  # (absent without noise: earlier cache entries stay valid)
+        spec["pose_noise"] = pn[0] if pn[0] == pn[1] else list(pn)
+        noise = np.zeros(data.sm.shape[-1])  # on the normalised pose: position, quaternion
+        noise[data.n_features:data.n_features + 3] = pn[0]
+        noise[data.n_features + 3:data.n_features + 7] = pn[1]
 
     def train():
         torch.set_num_threads(1)
@@ -1102,7 +1120,7 @@ def train_cnep(data: PickPlaceData, *, n_iters: int, seed: int = 0, width: int =
                            gamma_to_encoder)
         fit(model, demos, None, n_iters=n_iters, batch_size=batch_size, n_max=n_max,
             m_max=m_max, lr=lr, seed=seed, shared_times=True, lr_schedule=cosine_schedule(),
-            progress=False)
+            progress=False, obs_noise=noise)
         return model
 
     start = time.perf_counter()

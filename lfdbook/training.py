@@ -39,7 +39,7 @@ class ContextTargetSampler:
     """Draws :class:`lfdbook.cnp.Batch` es from a :class:`Demonstrations` set (see module doc)."""
 
     def __init__(self, demos: Demonstrations, *, batch_size: int, n_max: int, m_max: int,
-                 shared_times: bool = False, sizes_per_batch: bool = False):
+                 shared_times: bool = False, sizes_per_batch: bool = False, obs_noise=None):
         if not isinstance(demos, Demonstrations):
             raise TypeError(f"demos must be a Demonstrations, got {type(demos).__name__}")
         self.batch_size = check_positive_int("batch_size", batch_size)
@@ -54,6 +54,16 @@ class ContextTargetSampler:
         self.n_demos, self.n_steps = demos.n_demos, demos.n_steps
         self.shared_times = bool(shared_times)
         self.sizes_per_batch = bool(sizes_per_batch) or self.shared_times
+        self.obs_noise = None
+        if obs_noise is not None:  # per-dimension std of Gaussian noise on the observations only
+            noise = torch.as_tensor(obs_noise, dtype=torch.float32).reshape(-1)
+            if noise.numel() == 1:
+                noise = noise.expand(demos.d_y).clone()
+            if noise.numel() != demos.d_y or not torch.isfinite(noise).all() or \
+                    (noise < 0).any():
+                raise ValueError(f"obs_noise must be one non-negative std or {demos.d_y} of "
+                                 f"them, got {obs_noise!r}")
+            self.obs_noise = noise if (noise > 0).any() else None
 
     def _gamma(self, traj, idx):
         if self.context is None:
@@ -72,8 +82,11 @@ class ContextTargetSampler:
         m = torch.randint(1, m_max + 1, (sizes,), generator=generator).expand(b)
         obs_idx, tgt_idx = perm[:, :n_max], perm[:, n_max:n_max + m_max]
         rows = traj[:, None]
+        obs_y = self.Y[rows, obs_idx]
+        if self.obs_noise is not None:  # the targets stay clean: learn to steer back
+            obs_y = obs_y + self.obs_noise * torch.randn(obs_y.shape, generator=generator)
         return Batch(
-            obs_t=self.t[obs_idx].unsqueeze(-1), obs_y=self.Y[rows, obs_idx],
+            obs_t=self.t[obs_idx].unsqueeze(-1), obs_y=obs_y,
             obs_mask=torch.arange(n_max) < n[:, None],
             query_t=self.t[tgt_idx].unsqueeze(-1), query_y=self.Y[rows, tgt_idx],
             query_mask=torch.arange(m_max) < m[:, None],
@@ -146,6 +159,7 @@ def fit(
     callback: Callable[[int, nn.Module, History], bool] | None = None,
     callback_every: int = 100,
     progress: bool = True,
+    obs_noise=None,
 ) -> History:
     """Train ``model`` (a CNMP, PEMP or CNEP) on ``train`` with Adam.
 
@@ -179,6 +193,12 @@ def fit(
         Finish with the weights of the best validation score (when ``val`` is given).
     callback
         ``callback(i, model, history)`` every ``callback_every`` iterations; return True to stop.
+    obs_noise
+        Standard deviation (one, or one per output dimension) of Gaussian noise added to the
+        observations of every training sample, not to its targets: the model learns to predict
+        the demonstrated future from slightly wrong current states, which is what a controller
+        that conditions on its own state needs (notebook 04d).  ``None`` (default): no noise,
+        and the sampler's random stream is exactly as without the option.
     """
     n_iters = check_positive_int("n_iters", n_iters)
     check_positive_float("lr", lr)
@@ -186,7 +206,8 @@ def fit(
     val_every = check_positive_int("val_every", val_every)
     log_every = check_positive_int("log_every", log_every)
     sampler = ContextTargetSampler(train, batch_size=batch_size, n_max=n_max, m_max=m_max,
-                                   shared_times=shared_times, sizes_per_batch=sizes_per_batch)
+                                   shared_times=shared_times, sizes_per_batch=sizes_per_batch,
+                                   obs_noise=obs_noise)
     if train.d_y != model.d_y or train.d_gamma != model.d_gamma:
         raise ValueError(f"the model expects d_y={model.d_y}, d_gamma={model.d_gamma}; the "
                          f"demonstrations have d_y={train.d_y}, d_gamma={train.d_gamma}")

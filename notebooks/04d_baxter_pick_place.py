@@ -892,5 +892,9 @@ print(f"wall time {time.perf_counter() - notebook_start:.1f} s")
 #    run does the commanded pose jump, and does the run still succeed?
 # 6. Make the controller robust to its own drift: record extra demonstrations that start from
 #    perturbed states along the stem approach (a scripted demonstrator can start anywhere),
-#    or add noise to the observed pose during training, and compare the closing orientation
-#    error of the stem runs with the one printed above.
+#    or add noise to the observed pose during training (`pose_noise=(0.03, 0.1)` in
+#    `pp.train_cnep`: standard deviations on the normalised position and quaternion; the
+#    targets stay clean), and compare the closing orientation error of the stem runs, the
+#    success per scenario and the expert maps with the ones printed above. In our development
+#    trials (seeds 0 and 1, not re-run here) noise helped the stem put on Put #2 and hurt the
+#    rim scenarios, with about the same total.

@@ -296,6 +296,15 @@ def test_glass_task_parameters_come_from_the_first_frame(tmp_path):
     for bad in ((1.0,), (1.0, 0.0), (1.0, np.inf)):
         with pytest.raises(ValueError, match="feature_gain"):
             pp.train_cnep(data, n_iters=1, feature_gain=bad, cache_dir=None)
+    # noise on the observed pose during training: a different network, the same interface
+    noisy = pp.train_cnep(data, n_iters=2, width=16, n_max=2, pose_noise=(0.03, 0.1),
+                          cache_dir=None)
+    quiet = pp.train_cnep(data, n_iters=2, width=16, n_max=2, cache_dir=None)
+    assert not all(torch.equal(a, b) for a, b in zip(noisy.model.parameters(),
+                                                    quiet.model.parameters(), strict=True))
+    for bad in (-0.1, (0.1,), (0.1, np.inf), True):
+        with pytest.raises(ValueError, match="pose_noise"):
+            pp.train_cnep(data, n_iters=1, pose_noise=bad, cache_dir=None)
     assert pp.train_cnep(data, n_iters=3, seed=0, width=16, n_max=2,
                          cache_dir=tmp_path).context(data.sm[0, 0, :4]) is None
     # gamma reaches the experts: two glass positions, the same observation otherwise

@@ -183,3 +183,26 @@ def test_sampler_options_share_sizes_or_times_across_the_batch():
     shared = ContextTargetSampler(d, batch_size=16, n_max=5, m_max=7, shared_times=True)
     b = shared.sample(gen)
     assert (b.obs_t == b.obs_t[:1]).all() and (b.query_t == b.query_t[:1]).all()
+
+
+def test_observation_noise_perturbs_observations_only():
+    """``obs_noise``: Gaussian noise of the given per-dimension std on the observations, none
+    on the targets; without it (or with zeros) the batches are exactly the plain ones."""
+    from lfdbook.training import ContextTargetSampler
+
+    demos = Demonstrations(np.random.default_rng(0).normal(size=(6, 30, 3)))
+
+    def draw(noise):
+        s = ContextTargetSampler(demos, batch_size=200, n_max=4, m_max=4, obs_noise=noise)
+        return s.sample(torch.Generator().manual_seed(3))
+
+    plain, zero, noisy = draw(None), draw([0.0, 0.0, 0.0]), draw([0.0, 0.5, 0.0])
+    assert torch.equal(plain.obs_y, zero.obs_y) and torch.equal(plain.query_y, zero.query_y)
+    assert torch.equal(plain.query_y, noisy.query_y) and torch.equal(plain.obs_t, noisy.obs_t)
+    diff = noisy.obs_y - plain.obs_y
+    assert torch.equal(diff[..., [0, 2]], torch.zeros_like(diff[..., [0, 2]]))
+    assert 0.45 < float(diff[..., 1].std()) < 0.55
+    assert torch.allclose(draw(0.5).obs_y.sub(plain.obs_y).std(), torch.tensor(0.5), atol=0.05)
+    for bad in ([0.1, 0.2], [-0.1, 0.0, 0.0], [np.nan, 0.0, 0.0]):
+        with pytest.raises(ValueError, match="obs_noise"):
+            draw(bad)
