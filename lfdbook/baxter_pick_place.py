@@ -1023,6 +1023,17 @@ def first_frame_context(data: PickPlaceData) -> np.ndarray:
     return data.sm[:, 0, :glass_feature_count(data.n_features)]
 
 
+def _number_or_pair(name: str, value, meaning: str, *, allow_zero: bool = False):
+    """``value`` (one finite number > 0, or >= 0 with ``allow_zero``, or a pair of them) as a
+    pair of floats; ``meaning`` names the pair's two entries in the error message."""
+    from lfdbook._validation import check_positive_float
+
+    pair = tuple(value) if isinstance(value, list | tuple) else (value, value)
+    if len(pair) != 2:
+        raise ValueError(f"{name} must be a number or a pair of them {meaning}, got {value!r}")
+    return tuple(check_positive_float(name, v, allow_zero=allow_zero) for v in pair)
+
+
 def train_cnep(data: PickPlaceData, *, n_iters: int, seed: int = 0, width: int = 128,
                batch_size: int = 32, n_max: int = 1, m_max: int = 10, lr: float = 1e-3,
                phase: str = "linear", feature_gain=1.0, gamma: str = "none",
@@ -1070,20 +1081,10 @@ def train_cnep(data: PickPlaceData, *, n_iters: int, seed: int = 0, width: int =
     lr = check_positive_float("lr", lr)
     if phase not in PHASES:
         raise ValueError(f"phase must be one of {PHASES}, got {phase!r}")
-    gains = feature_gain if isinstance(feature_gain, list | tuple) else (feature_gain,) * 2
-    if len(gains) != 2 or any(isinstance(g, bool) or not isinstance(g, int | float)
-                              or not g > 0 or not np.isfinite(g) for g in gains):
-        raise ValueError(f"feature_gain must be a positive number or a pair of them (glass "
-                         f"crop, rack crop), got {feature_gain!r}")
-    gains = (float(gains[0]), float(gains[1]))
+    gains = _number_or_pair("feature_gain", feature_gain, "(glass crop, rack crop)")
     if gamma not in GAMMAS:
         raise ValueError(f"gamma must be one of {GAMMAS}, got {gamma!r}")
-    pn = pose_noise if isinstance(pose_noise, list | tuple) else (pose_noise,) * 2
-    if len(pn) != 2 or any(isinstance(v, bool) or not isinstance(v, int | float)
-                           or not 0 <= v < np.inf for v in pn):
-        raise ValueError(f"pose_noise must be a non-negative number or a pair of them "
-                         f"(position, quaternion), got {pose_noise!r}")
-    pn = (float(pn[0]), float(pn[1]))
+    pn = _number_or_pair("pose_noise", pose_noise, "(position, quaternion)", allow_zero=True)
     norm = Normaliser.fit(data.sm)
     if gains != (1.0, 1.0):  # standardised features scaled up: they weigh more in the input
         scale = norm.scale.copy()

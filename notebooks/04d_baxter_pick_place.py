@@ -330,7 +330,7 @@ print(f"{feats.n_components} components explain {feats.explained.sum():.1%} of t
       f"of the two crops (first five: {[round(float(v), 3) for v in feats.explained[:5]]})")
 # localisation: how well does a linear read-out of the glass crop's features give the glass's
 # x, y at t = 0?  Leave-one-demonstration-out least squares.
-n_glass = feats.n_components // 2
+n_glass = pp.glass_feature_count(feats.n_components)  # the glass crop comes first
 xy_demo = np.array([ep.info["glass_xy"] for ep in eps])
 A = np.c_[data.sm[:, 0, :n_glass], np.ones(len(eps))]
 loo = []
@@ -550,8 +550,6 @@ corner = np.asarray(pp.GLASS_XY) + 0.9 * pp.GLASS_JITTER
 def one_step(net, sm, t0, t1, first):
     """The prediction for t1 from one observation ``sm`` at t0; ``first``: the features of the
     run's first frame (for gamma)."""
-    import torch
-
     y = torch.tensor(net.normaliser.transform(sm), dtype=torch.float32).reshape(1, 1, -1)
     ctx = net.context(first)
     g = None if ctx is None else torch.tensor(ctx, dtype=torch.float32).reshape(1, 1, -1)
@@ -572,10 +570,10 @@ for k in (0, 1):
     f_n = feats.transform(pp.episode_images(ep_n))
     kc = int(np.argmax(ep_c.gripper < 0.5))
     first_swapped = f_c[0].copy()
-    first_swapped[:nf // 2] = f_n[0, :nf // 2]
+    first_swapped[:n_glass] = f_n[0, :n_glass]
     for j in (kc - 8, kc - 4, kc - 1):
         swapped = f_c[j].copy()
-        swapped[:nf // 2] = f_n[j, :nf // 2]
+        swapped[:n_glass] = f_n[j, :n_glass]
         a = one_step(net0, pp.sm_vector(f_c[j], ep_c.pose[j], ep_c.gripper[j]), ep_c.t[j],
                      ep_c.t[j + 1], f_c[0])
         b = one_step(net0, pp.sm_vector(swapped, ep_c.pose[j], ep_c.gripper[j]), ep_c.t[j],

@@ -302,9 +302,11 @@ def test_glass_task_parameters_come_from_the_first_frame(tmp_path):
     quiet = pp.train_cnep(data, n_iters=2, width=16, n_max=2, cache_dir=None)
     assert not all(torch.equal(a, b) for a, b in zip(noisy.model.parameters(),
                                                     quiet.model.parameters(), strict=True))
-    for bad in (-0.1, (0.1,), (0.1, np.inf), True):
+    for bad in (-0.1, (0.1,), (0.1, np.inf)):
         with pytest.raises(ValueError, match="pose_noise"):
             pp.train_cnep(data, n_iters=1, pose_noise=bad, cache_dir=None)
+    with pytest.raises(TypeError, match="pose_noise"):
+        pp.train_cnep(data, n_iters=1, pose_noise=True, cache_dir=None)
     assert pp.train_cnep(data, n_iters=3, seed=0, width=16, n_max=2,
                          cache_dir=tmp_path).context(data.sm[0, 0, :4]) is None
     # gamma reaches the experts: two glass positions, the same observation otherwise
