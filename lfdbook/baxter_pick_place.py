@@ -27,7 +27,8 @@ What this module holds (the notebook ``04d_baxter_pick_place`` walks through it)
 - camera features (:class:`PCAFeatures`): PCA of two crops of rendered top-camera images
   (:func:`camera_view`: the glass's corner of the table and the rack), the stand-in for the
   thesis' MobileNet-v2 features;
-- the CNEP training (:func:`train_cnep`, :data:`RECIPE`), the expert-to-scenario map
+- the CNEP training (:func:`train_cnep`, :data:`RECIPE`; with restarts chosen by the gate's
+  :func:`lfdbook.cnep.gate_information`, no labels used), the expert-to-scenario map
   (:func:`expert_map`) and the online controller (:func:`run_online`) with scene changes during
   a run (:func:`random_switch_schedule`, :func:`switch_latencies`).
 
@@ -39,6 +40,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -965,7 +967,14 @@ PE_SIZE = 16
 #: the glass stood when the run began; see :func:`train_cnep`).
 GAMMAS = ("none", "glass")
 #: The training recipe the notebook uses (see :func:`train_cnep` and notebook 04d for why).
-RECIPE = {"phase": "linear+pe", "n_max": 5, "feature_gain": 3.0, "gamma": "glass"}
+RECIPE = {"phase": "linear+pe", "n_max": 5, "feature_gain": 3.0, "gamma": "glass",
+          "restarts": 3}
+#: Candidate ``c`` of a training seed ``s`` (``restarts`` > 1) starts from seed
+#: ``s + RESTART_STRIDE * c`` (modulo 2**32): candidate 0 is the seed itself.
+RESTART_STRIDE = 1000
+#: A candidate is kept when its gate's :func:`lfdbook.cnep.gate_information` on the
+#: demonstrations reaches this after the check iterations.
+MIN_GATE_INFORMATION = 0.95
 
 
 def build_cnep(d_y: int, width: int = 128, seed: int = 0, phase: str = "linear",
@@ -999,6 +1008,9 @@ class TrainedCNEP:
     features: PCAFeatures | None = None  # the features it was trained on (run_online checks)
     gamma: str = "none"  # see GAMMAS
     gamma_norm: object = None  # Normaliser of the gamma features (gamma="glass")
+    #: With ``restarts`` > 1: ``{"candidates": [{"seed", "information"}...], "chosen": seed,
+    #: "check_iters": n}`` (see :func:`train_cnep`); ``None`` without restarts.
+    selection: dict | None = None
 
     def context(self, first_features) -> np.ndarray | None:
         """The normalised task parameters for a run whose first frame has ``first_features``
@@ -1037,8 +1049,8 @@ def _number_or_pair(name: str, value, meaning: str, *, allow_zero: bool = False)
 def train_cnep(data: PickPlaceData, *, n_iters: int, seed: int = 0, width: int = 128,
                batch_size: int = 32, n_max: int = 1, m_max: int = 10, lr: float = 1e-3,
                phase: str = "linear", feature_gain=1.0, gamma: str = "none",
-               gamma_to_encoder: bool = True, pose_noise=0.0,
-               cache_dir=CACHE_DIR) -> TrainedCNEP:
+               gamma_to_encoder: bool = True, pose_noise=0.0, restarts: int = 1,
+               check_iters: int | None = None, cache_dir=CACHE_DIR) -> TrainedCNEP:
     """Train (or load from ``cache_dir``) a CNEP on ``data``'s normalised ``SM(t)``.
 
     Each training sample conditions on ``1..n_max`` observations (default one: the controller
@@ -1061,12 +1073,25 @@ def train_cnep(data: PickPlaceData, *, n_iters: int, seed: int = 0, width: int =
     Gaussian noise to the observed pose of every training sample but not to its targets
     (:func:`lfdbook.training.fit`'s ``obs_noise``): off in :data:`RECIPE`; notebook 04d,
     Exercise 6.
+
+    ``restarts`` > 1 trains up to that many candidates, each from its own seed
+    (:data:`RESTART_STRIDE`), for ``check_iters`` iterations (default ``n_iters // 8``) and
+    continues the first whose gate splits the demonstrations cleanly
+    (:func:`lfdbook.cnep.gate_information` at least :data:`MIN_GATE_INFORMATION`; no labels
+    used), or the best of them, to ``n_iters``.  The continuation resumes the candidate's
+    optimiser and sampler, so when candidate 0 is kept the network is the one trained without
+    restarts.  The gate of a mixture of experts can settle early into a split that uses one
+    expert for two scenarios and shares another scenario between two experts by phase; longer
+    training did not undo it in our trials (notebook 04d).
     """
+    import tempfile
+
     import torch
 
     from lfdbook._validation import check_positive_float, check_positive_int
+    from lfdbook.cnep import gate_information
     from lfdbook.demos import Demonstrations, Normaliser
-    from lfdbook.nav.learning import cached_model
+    from lfdbook.nav.learning import cached_model, spec_key
     from lfdbook.seeding import check_seed
     from lfdbook.training import cosine_schedule, fit
 
@@ -1085,6 +1110,11 @@ def train_cnep(data: PickPlaceData, *, n_iters: int, seed: int = 0, width: int =
     if gamma not in GAMMAS:
         raise ValueError(f"gamma must be one of {GAMMAS}, got {gamma!r}")
     pn = _number_or_pair("pose_noise", pose_noise, "(position, quaternion)", allow_zero=True)
+    restarts = check_positive_int("restarts", restarts)
+    check_iters = (max(1, n_iters // 8) if check_iters is None
+                   else check_positive_int("check_iters", check_iters))
+    if restarts > 1 and check_iters >= n_iters:
+        raise ValueError(f"check_iters must be below n_iters ({n_iters}), got {check_iters}")
     norm = Normaliser.fit(data.sm)
     if gains != (1.0, 1.0):  # standardised features scaled up: they weigh more in the input
         scale = norm.scale.copy()
@@ -1114,20 +1144,59 @@ def train_cnep(data: PickPlaceData, *, n_iters: int, seed: int = 0, width: int =
         noise = np.zeros(data.sm.shape[-1])  # on the normalised pose: position, quaternion
         noise[data.n_features:data.n_features + 3] = pn[0]
         noise[data.n_features + 3:data.n_features + 7] = pn[1]
+    if restarts > 1:  # (absent without restarts: earlier cache entries stay valid)
+        spec.update(restarts=restarts, check_iters=check_iters,
+                    min_information=MIN_GATE_INFORMATION, stride=RESTART_STRIDE)
+    selection = None
+
+    def run(model, s, **kw):
+        fit(model, demos, None, n_iters=n_iters, batch_size=batch_size, n_max=n_max,
+            m_max=m_max, lr=lr, seed=s, shared_times=True, lr_schedule=cosine_schedule(),
+            progress=False, obs_noise=noise, **kw)
+
+    def candidate(s):
+        return build_cnep(demos.d_y, width, s, phase, demos.n_steps, demos.d_gamma,
+                          gamma_to_encoder)
 
     def train():
+        nonlocal selection
         torch.set_num_threads(1)
-        model = build_cnep(demos.d_y, width, seed, phase, demos.n_steps, demos.d_gamma,
-                           gamma_to_encoder)
-        fit(model, demos, None, n_iters=n_iters, batch_size=batch_size, n_max=n_max,
-            m_max=m_max, lr=lr, seed=seed, shared_times=True, lr_schedule=cosine_schedule(),
-            progress=False, obs_noise=noise)
+        if restarts == 1:
+            model = candidate(seed)
+            run(model, seed)
+            return model
+        found = []
+        with tempfile.TemporaryDirectory() as tmp:
+            for c in range(restarts):
+                s = (seed + RESTART_STRIDE * c) % 2**32
+                model = candidate(s)
+                run(model, s, checkpoint=Path(tmp) / f"c{c}", callback_every=check_iters,
+                    callback=lambda i, m, h: i >= check_iters)
+                probe = TrainedCNEP(model.eval(), norm, data.n_features, 0.0, s, check_iters,
+                                    data.features, gamma, gamma_norm)
+                found.append({"seed": s, "information": gate_information(
+                    gate_on_demos(probe, data))})
+                if found[-1]["information"] >= MIN_GATE_INFORMATION:
+                    break
+            best = next((c for c, f in enumerate(found)
+                         if f["information"] >= MIN_GATE_INFORMATION),
+                        int(np.argmax([f["information"] for f in found])))
+            s = found[best]["seed"]
+            model = candidate(s)
+            run(model, s, checkpoint=Path(tmp) / f"c{best}", resume=True)
+        selection = {"candidates": found, "chosen": s, "check_iters": check_iters}
         return model
 
     start = time.perf_counter()
     model = cached_model("cnep", spec, train, cache_dir=cache_dir)
+    if restarts > 1 and cache_dir is not None:  # the selection record beside the checkpoint
+        record = Path(cache_dir) / f"cnep-{spec_key(spec)}.selection.json"
+        if selection is not None:
+            record.write_text(json.dumps(selection))
+        elif record.exists():
+            selection = json.loads(record.read_text())
     return TrainedCNEP(model.eval(), norm, data.n_features, time.perf_counter() - start, seed,
-                       n_iters, data.features, gamma, gamma_norm)
+                       n_iters, data.features, gamma, gamma_norm, selection)
 
 
 def gate_on_demos(net: TrainedCNEP, data: PickPlaceData, stride: int = 1) -> np.ndarray:

@@ -281,3 +281,35 @@ def expert_usage(gate: np.ndarray | torch.Tensor) -> np.ndarray:
     g = torch.as_tensor(np.asarray(gate))
     counts = torch.bincount(g.argmax(dim=1), minlength=g.shape[1])
     return (counts / counts.sum()).numpy()
+
+
+def gate_information(gate) -> float:
+    """How well the gate splits a set of demonstrations among its experts, in ``[0, 1]``.
+
+    ``gate``: ``(N, T, K)`` gate probabilities, conditioned on each of ``T`` steps of each of
+    ``N`` demonstrations.  Returns the mutual information ``I(D; E) / log K`` between the
+    demonstration ``D`` (uniform over the ``N``) and the expert ``E`` that the gate picks at a
+    random one of its steps: ``H(E) - H(E | D)``, with ``p(e | d)`` the gate averaged over the
+    demonstration's steps.  It is 1 when every expert answers an equal share of the
+    demonstrations and each demonstration keeps one expert at every step; it drops when an
+    expert is left unused (``H(E)`` below ``log K``) or a demonstration's steps are split among
+    experts (``H(E | D)`` above 0).  It needs no labels.
+    """
+    g = np.asarray(gate, dtype=float)
+    if g.ndim != 3:
+        raise ValueError(f"gate must be (N demonstrations, T steps, K experts), got shape "
+                         f"{g.shape}")
+    if g.shape[0] < 1 or g.shape[1] < 1 or g.shape[2] < 2:
+        raise ValueError(f"gate needs at least one demonstration, one step and two experts, "
+                         f"got shape {g.shape}")
+    if not np.isfinite(g).all() or (g < 0).any():
+        raise ValueError("gate must hold finite, non-negative probabilities")
+    if not np.allclose(g.sum(axis=-1), 1.0, atol=1e-4):
+        raise ValueError("gate probabilities must sum to 1 over the experts")
+
+    def entropy(p):
+        return -(p * np.log(np.where(p > 0, p, 1.0))).sum(axis=-1)
+
+    per_demo = g.mean(axis=1)  # p(e | d)
+    info = entropy(per_demo.mean(axis=0)) - entropy(per_demo).mean()
+    return float(np.clip(info / np.log(g.shape[2]), 0.0, 1.0))

@@ -379,8 +379,9 @@ plt.show()
 # conditions on 1 to `n_max` observations of one demonstration and predicts up to ten others;
 # Adam at 1e-3 with a cosine decay, 32 trajectories a batch, one draw of times per batch
 # (`shared_times`, as in 04b). Trainings are cached under `build/cache/baxter_pick_place`.
-# Two choices of ours, both made after trying the thesis' plain recipe first during
-# development (those trial runs are not part of this notebook; Exercise 3 repeats them):
+# Four choices of ours, each made after the thesis' plain recipe, or our previous step, fell
+# short during development (those trial runs are not part of this notebook; Exercise 3
+# repeats them):
 #
 # * **The time input.** These trajectories change pace abruptly (the gripper closes within
 #   0.6 s, the arm stops at the grasp). In our development trials (not re-run here; Exercise 3
@@ -406,6 +407,22 @@ plt.show()
 #   still reaches the gate through $SM(t)$ at every step, so the expert switching stays online;
 #   what $\gamma$ adds is a memory of one picture taken at the start. Exercise 3 trains with
 #   `gamma="none"`.
+# * **Restarts when the gate splits badly.** A mixture of experts can settle early into a
+#   poor split. In the previous version of this notebook, training seed 0 gave scenarios 1
+#   and 2 the same expert and shared scenario 3 between two experts by phase (one before the
+#   wrist roll, one after); with 40,000 iterations instead of 20,000 the split stayed. Such a
+#   gate shows without labels: `lfdbook.cnep.gate_information` is the mutual information
+#   between the demonstration and the expert the gate picks at one of its steps, divided by
+#   $\log K$. It is 1 when every expert answers an equal share of the demonstrations and
+#   each demonstration keeps its expert at every step; an expert left unused, or a
+#   demonstration split between two, lowers it. `restarts=3` trains a candidate for 1/8 of the
+#   iterations, keeps it if this score reaches `pp.MIN_GATE_INFORMATION` (0.95), and otherwise
+#   tries the next seed (`seed + 1000 c`), at most three; the kept candidate then continues
+#   exactly where it stopped (its optimiser and sampler are resumed). A training seed whose
+#   first candidate passes gives the same network as training without restarts. The
+#   threshold lies between what we measured in development after 2,500 iterations: 0.85 for
+#   the split above, 0.99 for the clean ones. The thesis trains once; Exercise 3 trains
+#   without restarts.
 #
 # Which expert answers which scenario is read off the trained gate: conditioned on every single
 # step of a scenario's demonstrations, the gate's argmax votes, and the majority names the
@@ -423,6 +440,11 @@ for seed in CFG["seeds"]:
           f"0..3 = {em['expert_of']}, majority shares {np.round(em['share'], 2).tolist()}, "
           f"one-to-one: {em['one_to_one']}")
     print("   votes (rows: scenario, columns: expert):", em["counts"].tolist())
+    sel = nets[seed].selection
+    if sel is not None:
+        print(f"   gate information after {sel['check_iters']} iterations, per candidate seed: "
+              + ", ".join(f"{c['seed']}: {c['information']:.3f}" for c in sel["candidates"])
+              + f"; continued: seed {sel['chosen']}")
 
 # %% [markdown]
 # ## CNEP as an online controller
@@ -528,6 +550,30 @@ print("runs that penetrated beyond the tolerance:",
 if len(closed):
     print("check: the controller closes nearer the nominal grasp point than the true one "
           "(medians):", bool(np.median(closed[:, 1]) < np.median(closed[:, 0])))
+
+
+def release_tilt(ep):
+    """Degrees between the held glass's axis and its target place's, at the last step before
+    the gripper opens again after closing (None when it never closed and opened)."""
+    shut = np.flatnonzero(ep.gripper < 0.5)
+    if not len(shut):
+        return None
+    opened = np.flatnonzero(ep.gripper[shut[0]:] >= 0.5)
+    if not len(opened):
+        return None
+    g = ep.glass[shut[0] + opened[0] - 1]
+    cos = pp.glass_axis(g) @ pp.glass_axis(pp.place_pose(ep.target))
+    return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
+
+
+for k in (1, 3):  # the two puts: the glass goes on the rack top upside down
+    tl = [x for x in map(release_tilt, (ep for ep in single[k] if ep.grasp)) if x is not None]
+    demo_tl = [release_tilt(ep) for ep in eps if ep.scenario == k]
+    print(f"scenario {k} ({pp.SCENARIOS[k].place}): tilt of the held glass against its place "
+          f"when the gripper opens: median {np.median(tl) if tl else np.nan:.1f} deg, largest "
+          f"{np.max(tl) if tl else np.nan:.1f} deg over {len(tl)} runs; demonstrations: "
+          f"largest {max(demo_tl):.1f} deg; placement tolerance "
+          f"{np.degrees(pp.PLACE_TOL_ROT):.0f} deg")
 
 # %% [markdown]
 # **Reading the closing errors.** The glass-crop features locate the glass to a few millimetres
@@ -646,20 +692,23 @@ for grasp in ("rim", "stem"):
           f" deg over {len(cl)} runs")
 
 # %% [markdown]
-# In our full run (and in quick, which trains the same seed 0) the teacher-forced median is a
-# fraction of a degree for both grasps, and the closed-loop error at closing is a fraction of
-# a degree for the rim but several degrees, at worst tens, for the stem. Two things show
-# here. First, the large teacher-forced errors (65-76 degrees, in 15 % of the stem steps)
-# come, in our development check of seed 0, almost all from scenario 1 and its expert, which
-# also answers scenario 2 (rim): for some of the stem demonstrations that shared expert turns
-# the gripper to an orientation no demonstration has. Second, where
-# the network is right on the demonstrations and still drifts on its own, it has learned the
-# demonstrations but not how to get back to them: its small errors take the arm to states the
-# 40 demonstrations never visited (other glass positions, other wrist angles on the way), and
-# the stem approach, which turns the wrist by about 70 degrees, drifts from there. This is
-# the compounding error of behaviour cloning, not something the camera features cause; the
-# usual remedies (noise on the demonstrations' states during training, or corrective
-# demonstrations) go beyond what the thesis did, and we leave them to Exercise 6.
+# In our full run (and in quick, which trains the same seed 0) the teacher-forced errors stay
+# below a degree for both grasps, and the closed-loop error at closing is a fraction of a
+# degree for the rim but up to tens of degrees for the stem. (Before the restarts, seed 0's
+# shared expert also gave teacher-forced errors of 65-76 degrees on some stem demonstrations:
+# a bad gate shows up here too.) Where the network is right on the demonstrations and still
+# drifts on its own, it has learned the demonstrations but not how to get back to them: its
+# small errors take the arm to states the 40 demonstrations never visited (other glass
+# positions, other wrist angles on the way), and the stem approach, which turns the wrist by
+# about 70 degrees, drifts from there. The tilt printed above for the two puts shows the same
+# on the way to the rack: the demonstrations let go of the glass level with its place, the
+# controller lets go of it tilted, and beyond 20 degrees the glass does not land on its
+# place. In a development check of seed 2's runs onto Put #2, the last 25 steps of every
+# demonstration share one orientation, while the controller's orientation stayed 3 to 22
+# degrees from it until it let go: nothing in the data shows the network how to turn back.
+# This is the compounding error of behaviour cloning, not something the camera features
+# cause; the usual remedies (noise on the demonstrations' states during training, or
+# corrective demonstrations) go beyond what the thesis did, and we leave them to Exercise 6.
 
 # %% [markdown]
 # ## Changing the scene twice during a run (Figure 4.16)
@@ -792,8 +841,10 @@ print(f"every scenario succeeds in >= 80 % of its single runs: {all_single} ({si
       f"{switch_success:.0%} >= 80 %: {switch_success >= 0.8}; one-to-one expert maps: "
       f"{[maps[sd]['one_to_one'] for sd in nets]}")
 print("check: claim holds:", claim)
-if PROFILE != "smoke":
+if PROFILE != "smoke":  # what the restarts and the camera must give at the real sizes
     assert all(ep.success for ep in eps)
+    assert all_one_to_one, "a training seed's gate gives two scenarios the same expert"
+    assert np.mean(ok_switch) >= 0.75, "fewer than 3/4 of the scene changes were followed"
 
 # %% [markdown]
 # ## Saving the results (`full` profile)
@@ -863,7 +914,9 @@ print(f"wall time {time.perf_counter() - notebook_start:.1f} s")
 #   error of the controller, against the true and the nominal grasp point, shows how much of
 #   that the CNEP uses.
 # * CNEP with four experts, conditioned at every step on the current observation (and, through
-#   $\gamma$, on where the glass stood in the first frame), runs as an online controller.
+#   $\gamma$, on where the glass stood in the first frame), runs as an online controller. A
+#   gate that splits the demonstrations badly shows without labels (its gate information);
+#   up to three short restarts per training seed avoid it.
 #   The printed tables above give, for this profile, how each scenario fares alone (with
 #   counts and the cause of each failure), whether the gate's experts map one-to-one onto the
 #   scenarios, how often a run with two scene changes follows both changes and places the
@@ -878,7 +931,9 @@ print(f"wall time {time.perf_counter() - notebook_start:.1f} s")
 #    (`regions=None` in `pp.pick_place_dataset`). Which fails first: telling the scenarios
 #    apart, or grasping the glass at its random position? Print the linear read-out of the
 #    glass position for each.
-# 3. Train with `feature_gain=1` (the features on the same scale as the pose) and print the
+# 3. Train seed 0 with `restarts=1` (the first candidate only) and print its expert map and
+#    the votes: which scenarios share an expert, and which scenario is split by phase? Then
+#    train with `feature_gain=1` (the features on the same scale as the pose) and print the
 #    expert map. Which scenarios share an expert, and at which step of their demonstrations
 #    does the gate change its mind? Then try `phase="linear"`: where do the runs fail?
 #    Finally `gamma="none"` (the glass only through the latent, as in the previous version of
@@ -894,5 +949,8 @@ print(f"wall time {time.perf_counter() - notebook_start:.1f} s")
 #    `pp.train_cnep`: standard deviations on the normalised position and quaternion; the
 #    targets stay clean), and compare the closing orientation error of the stem runs, the
 #    success per scenario and the expert maps with the ones printed above. In our development
-#    trials (seeds 0 and 1, not re-run here) noise helped the stem put on Put #2 and hurt the
-#    rim scenarios, with about the same total.
+#    trials (not re-run here; 20 single runs per seed, the glass positions of this notebook),
+#    noise on the quaternion alone (`pose_noise=(0.0, 0.1)`) gave 12, 18 and 14 successes for
+#    seeds 0, 1 and 2 against 18, 18 and 16 without, and 0.03 gave 12 and 9 for seeds 0 and 2:
+#    it helped the put on Put #2 in some seeds and broke the rim grasp of scenario 0 in
+#    others. Why the rim suffers is open.

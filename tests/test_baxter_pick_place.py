@@ -325,12 +325,43 @@ def test_glass_task_parameters_come_from_the_first_frame(tmp_path):
     assert gates.shape == (4, 20, pp.N_EXPERTS) and np.allclose(gates.sum(-1), 1.0)
 
 
+def test_restarts_keep_the_first_clean_candidate_and_resume_it_exactly(tmp_path, monkeypatch):
+    import torch
+
+    data = pp.pick_place_dataset(1, 20, 4, data_seed=3, cache_dir=tmp_path)
+    kw = dict(n_iters=8, seed=2, width=16, n_max=2, gamma="glass")
+    once = pp.train_cnep(data, **kw, cache_dir=None)
+    assert once.selection is None
+    # every candidate passes: the first is kept, and resuming it gives the one-go network
+    monkeypatch.setattr(pp, "MIN_GATE_INFORMATION", 0.0)
+    kept = pp.train_cnep(data, **kw, restarts=3, check_iters=3, cache_dir=tmp_path)
+    assert kept.selection["chosen"] == 2 and len(kept.selection["candidates"]) == 1
+    assert kept.selection["check_iters"] == 3
+    assert all(torch.equal(a, b) for a, b in zip(kept.model.parameters(),
+                                                once.model.parameters(), strict=True))
+    # none passes: all three are tried and the one with the highest score continues
+    monkeypatch.setattr(pp, "MIN_GATE_INFORMATION", 1.5)
+    best = pp.train_cnep(data, **kw, restarts=3, check_iters=3, cache_dir=tmp_path)
+    cands = best.selection["candidates"]
+    assert [c["seed"] for c in cands] == [2, 2 + pp.RESTART_STRIDE, 2 + 2 * pp.RESTART_STRIDE]
+    assert all(0.0 <= c["information"] <= 1.0 for c in cands)
+    assert best.selection["chosen"] == max(cands, key=lambda c: c["information"])["seed"]
+    # the record comes back with the cached network
+    again = pp.train_cnep(data, **kw, restarts=3, check_iters=3, cache_dir=tmp_path)
+    assert again.selection == best.selection
+    with pytest.raises(ValueError, match="check_iters"):
+        pp.train_cnep(data, **kw, restarts=2, check_iters=8, cache_dir=None)
+    with pytest.raises(ValueError, match="restarts"):
+        pp.train_cnep(data, **kw, restarts=0, cache_dir=None)
+
+
 def test_committed_full_results_match_the_chapter():
     """The committed full-profile run (3 seeds; 20 single and 10 switching runs per seed): the
     controller closes the gripper at most half as far from the glass as a blind one would, at
-    least half of the switching runs succeed, at least 3/4 of the scene changes are followed
-    within two frames, and the claim row agrees with its own rule (every scenario >= 80 %,
-    switching >= 80 %, every expert map one-to-one)."""
+    least 3/4 of the switching runs succeed, at least 95 % of the scene changes are followed
+    within two frames, every seed's expert map is one-to-one (the restarts), and the claim row
+    agrees with its own rule (every scenario >= 80 %, switching >= 80 %, every expert map
+    one-to-one)."""
     import json
     from pathlib import Path
 
@@ -343,10 +374,11 @@ def test_committed_full_results_match_the_chapter():
     blind = rows["blind (nominal grasp point)", "single_runs", "closing_error_mm"]["mean"]
     assert close <= 0.5 * blind and close < 1000 * pp.GRASP_TOL_POS
     switch = rows["CNEP-4", "switching_runs", "success_rate"]["mean"]
-    assert 0.5 <= switch <= 1.0
-    assert rows["CNEP-4", "switching_runs", "switched_fraction"]["mean"] >= 0.75
+    assert 0.75 <= switch <= 1.0
+    assert rows["CNEP-4", "switching_runs", "switched_fraction"]["mean"] >= 0.95
     assert rows["CNEP-4", "switching_runs", "switch_latency_s"]["mean"] <= 2 * pp.DURATION / 99
     scen = [rows["CNEP-4", f"scenario_{k}", "success_rate"]["mean"] for k in range(4)]
     one_to_one = rows["CNEP-4", "expert_map", "one_to_one"]["mean"]
+    assert one_to_one == 1.0
     rule = min(scen) >= 0.8 and switch >= 0.8 and one_to_one == 1.0
     assert rows["CNEP-4", "pick_and_place", "claim"]["mean"] == float(rule)

@@ -13,6 +13,7 @@ from lfdbook.cnep import (
     batch_entropy,
     cnep_loss,
     expert_usage,
+    gate_information,
     gate_weighted_nll,
     individual_entropy,
     rescaled_weights,
@@ -122,6 +123,30 @@ def test_entropy_extremes():
     assert float(individual_entropy(one_hot)) == pytest.approx(0.0, abs=1e-9)
     assert float(batch_entropy(one_hot)) == pytest.approx(math.log(4))
     np.testing.assert_allclose(expert_usage(one_hot), [0.25] * 4)
+
+
+def test_gate_information_against_hand_computed_splits():
+    eye = np.eye(4)
+    clean = np.repeat(eye, 2, axis=0)[:, None].repeat(5, axis=1)  # 8 demos, 2 per expert
+    assert gate_information(clean) == pytest.approx(1.0)
+    assert gate_information(np.full((8, 5, 4), 0.25)) == pytest.approx(0.0, abs=1e-12)
+    one = np.zeros((8, 5, 4))
+    one[..., 2] = 1.0
+    assert gate_information(one) == pytest.approx(0.0, abs=1e-12)
+    # 4 groups of demos; groups 1 and 2 share expert 3; group 3 takes expert 2 for 7 of
+    # its 10 steps and expert 1 for 3 (the split seen in notebook 04d's development)
+    g = np.zeros((4, 10, 4))
+    g[0, :, 0] = g[1, :, 3] = g[2, :, 3] = 1.0
+    g[3, :7, 2] = g[3, 7:, 1] = 1.0
+    p = np.array([0.25, 0.075, 0.175, 0.5])
+    h_e = -(p * np.log(p)).sum()
+    h_e_given_d = -(0.7 * math.log(0.7) + 0.3 * math.log(0.3)) / 4
+    assert gate_information(g) == pytest.approx((h_e - h_e_given_d) / math.log(4))
+    assert 0.7 < gate_information(g) < 0.8
+    for bad, msg in ((np.ones((4, 4)), "shape"), (np.ones((4, 2, 1)), "two experts"),
+                     (np.full((2, 2, 2), np.nan), "finite"), (np.full((2, 2, 2), 0.7), "sum")):
+        with pytest.raises(ValueError, match=msg):
+            gate_information(bad)
 
 
 def test_k_rescaling_matches_the_author():
