@@ -67,8 +67,8 @@ seed_everything(SEED)
 torch.set_num_threads(1)  # small networks: a second thread gains little (lfdbook.cnep_experiments)
 trace_iters = by_profile(PROFILE, smoke=60, quick=6000, full=15000)
 trace_every = by_profile(PROFILE, smoke=20, quick=200, full=250)
-fig45_iters = by_profile(PROFILE, smoke=40, quick=3000, full=6000)
-fig46_iters = by_profile(PROFILE, smoke=40, quick=4000, full=8000)
+fig45_iters = by_profile(PROFILE, smoke=40, quick=6000, full=6000)
+fig46_iters = by_profile(PROFILE, smoke=40, quick=6000, full=8000)
 check_effects = PROFILE != "smoke"
 print(f"profile {PROFILE}: gate traces {trace_iters} iterations (every {trace_every}), "
       f"Figure 4.5 {fig45_iters}, Figure 4.6 {fig46_iters} iterations per network")
@@ -506,8 +506,9 @@ print(f"conditioned on each demonstration's own start: CNEP "
       f"{np.round(f45['own_start_cnep'], 3)}, CNMP {np.round(f45['own_start_cnmp'], 3)}")
 assert np.isfinite(f45["cnep_mean"]).all() and np.isfinite(f45["cnmp_mean"]).all()
 if check_effects:
-    # bands from real runs (seed 0, 3000 iterations: CNMP 0.05 from the average, CNEP 0.20
-    # from the demonstration it follows and 0.55 from the average)
+    # bands from real runs (seed 0, 6000 iterations: CNMP 0.10 from the average, CNEP 0.04
+    # from the demonstration it follows and 0.72 from the average; at 3000 iterations seed 0's
+    # CNEP was still between the two, 0.47 and 0.32, while seeds 1 and 2 followed one)
     assert f45["cnmp_to_average"] < 0.25 * f45["cnmp_to_nearest"], "CNMP should average"
     assert f45["cnep_to_nearest"] < 0.5 * f45["cnep_to_average"], "CNEP should pick one"
     assert f45["cnep_to_nearest"] < 0.3, f45["cnep_to_nearest"]
@@ -572,12 +573,12 @@ for ctx in f46["contexts"]:
 assert all(np.isfinite(c["cnep_mean"]).all() and np.isfinite(c["cnmp_mean"]).all()
            for c in f46["contexts"])
 if check_effects:
-    # bands from real runs (seed 0; quick 4000 and full 8000 iterations): from the unique point
-    # both models are within 0.06 of the ramp; at the crossings CNMP is 0.04-0.12 from the
-    # average and 0.35-0.38 from the nearest trajectory, CNEP's gate gives 0.75-0.99 to one
-    # expert, and at the ramps' crossing CNEP is within 0.16 of one trajectory (0.36-0.47 from
-    # the average); at the waves' crossing it was 0.04 from one (quick) or 0.11 from the
-    # average (full): see the text
+    # bands from real runs (seed 0, 6000 iterations: the gate splits the trajectories 0.965;
+    # from the unique point both models are within 0.04 of the ramp; at the crossings CNMP is
+    # 0.15 and 0.06 from the average and 0.35 and 0.38 from the nearest trajectory, CNEP's
+    # gate gives 0.74 and 0.98 to one expert, and at the ramps' crossing CNEP is 0.19 from one
+    # ramp and 0.38 from the average; at the waves' crossing it draws their average, 0.08 from
+    # it: see the text. At 4000 iterations the gate split only 0.83.)
     unique, *crossings = f46["contexts"]
     assert unique["cnep_to_nearest"] < 0.1 and unique["cnmp_to_nearest"] < 0.1
     assert f46["train_split"] >= 0.85, f46["train_split"]
@@ -598,10 +599,10 @@ if check_effects:
 # read-out.
 #
 # Whether the chosen expert then draws *one* trajectory is another matter. At the ramps' crossing
-# it does: the falling ramp, 0.16 from it in the quick run and 0.04 in our full run (8000
-# iterations). At the waves' crossing it does in the quick run (0.04 from one wave), but in the
-# full run the chosen expert draws a flattened average of the two waves (0.11 from the average,
-# with gate 0.75). The reason is the one of Section 1, one level down: a context exactly at a
+# it does, roughly: in our runs (seed 0) it came 0.19 from one ramp and 0.38 from their average
+# at 6000 iterations (quick), 0.13 and 0.44 at 8000 (full). At the waves' crossing the chosen
+# expert drew a flattened average of the two waves in both (0.08 and 0.11 from the average,
+# with gates of 0.98 and 0.93). The reason is the one of Section 1, one level down: a context exactly at a
 # crossing looks the same whichever trajectory it was drawn from, so the gate sends it to the same
 # expert both times, and that expert is trained on both continuations of it — for which its single
 # Gaussian's best answer is, again, their average. Such contexts are rare in training (a single
