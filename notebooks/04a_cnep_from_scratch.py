@@ -605,10 +605,11 @@ if check_effects:
 # from their average, and 0.13 and 0.44 in a development run of 8000 iterations (in which CNMP,
 # too, began to lean towards one ramp: 0.20 from the average, 0.33 from the nearer ramp). At
 # the waves' crossing the chosen expert drew a flattened average of the two waves in both (0.08
-# and 0.11 from the average, with gates of 0.98 and 0.93). The reason is the one of Section 1, one level down: a context exactly at a
-# crossing looks the same whichever trajectory it was drawn from, so the gate sends it to the same
-# expert both times, and that expert is trained on both continuations of it — for which its single
-# Gaussian's best answer is, again, their average. Such contexts are rare in training (a single
+# and 0.11 from the average, with gates of 0.98 and 0.93). The reason is the one of Section 1,
+# one level down: a context exactly at a crossing looks the same whichever trajectory it was
+# drawn from, so the gate sends it to the same expert both times, and that expert is trained on
+# both continuations of it — for which its single Gaussian's best answer is, again, their
+# average. Such contexts are rare in training (a single
 # point within a few steps of the crossing), so an expert learns that average late, if at all; a
 # second observation away from the crossing removes the ambiguity. So the thesis' picture holds for
 # the gate, which committed in every run here, and for the ramps; at an exactly ambiguous point it

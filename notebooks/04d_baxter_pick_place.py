@@ -407,22 +407,21 @@ plt.show()
 #   still reaches the gate through $SM(t)$ at every step, so the expert switching stays online;
 #   what $\gamma$ adds is a memory of one picture taken at the start. Exercise 3 trains with
 #   `gamma="none"`.
-# * **Restarts when the gate splits badly.** A mixture of experts can settle early into a
-#   poor split. In the previous version of this notebook, training seed 0 gave scenarios 1
-#   and 2 the same expert and shared scenario 3 between two experts by phase (one for about
-#   the first half of the run, one for the rest); with 40,000 iterations instead of 20,000 the
-#   split stayed. Such a gate shows without labels: `lfdbook.cnep.gate_information` is the
-#   mutual information between the demonstration and the expert the gate picks at one of its
-#   steps, divided by $\log K$. It is 1 when every expert answers an equal share of the demonstrations and
-#   each demonstration keeps its expert at every step; an expert left unused, or a
-#   demonstration split between two, lowers it. `restarts=3` trains a candidate for 1/8 of the
-#   iterations, keeps it if this score reaches `pp.MIN_GATE_INFORMATION` (0.95), and otherwise
-#   tries the next seed (`seed + 1000 c`), at most three; the kept candidate then continues
-#   exactly where it stopped (its optimiser and sampler are resumed). A training seed whose
-#   first candidate passes gives the same network as training without restarts. The
-#   threshold lies between what we measured in development after 2,500 iterations: 0.85 for
-#   the split above, 0.98 to 0.995 for the clean ones. The thesis trains once; Exercise 3 trains
-#   without restarts.
+# * **Restarts when the gate splits badly.** A mixture of experts can settle early into a poor
+#   split. In the previous version of this notebook, training seed 0 gave scenarios 1 and 2 the
+#   same expert and shared scenario 3 between two experts by phase (one for about the first half
+#   of the run, one for the rest); with 40,000 iterations instead of 20,000 the split stayed. Such
+#   a gate shows without labels: `lfdbook.cnep.gate_information` is the mutual information between
+#   the demonstration and the expert the gate picks at one of its steps, divided by $\log K$. It
+#   is 1 when every expert answers an equal share of the demonstrations and each demonstration
+#   keeps its expert at every step; an expert left unused, or a demonstration split between two,
+#   lowers it. `restarts=3` trains a candidate for 1/8 of the iterations, keeps it if this score
+#   reaches `pp.MIN_GATE_INFORMATION` (0.95), and otherwise tries the next seed (`seed + 1000 c`),
+#   at most three; the kept candidate then continues exactly where it stopped (its optimiser and
+#   sampler are resumed). A training seed whose first candidate passes gives the same network as
+#   training without restarts. The threshold lies between what we measured in development after
+#   2,500 iterations: 0.85 for the split above, 0.98 to 0.995 for the clean ones. The thesis
+#   trains once; Exercise 3 trains without restarts.
 #
 # Which expert answers which scenario is read off the trained gate: conditioned on every single
 # step of a scenario's demonstrations, the gate's argmax votes, and the majority names the
