@@ -1091,7 +1091,7 @@ def train_cnep(data: PickPlaceData, *, n_iters: int, seed: int = 0, width: int =
     from lfdbook._validation import check_positive_float, check_positive_int
     from lfdbook.cnep import gate_information
     from lfdbook.demos import Demonstrations, Normaliser
-    from lfdbook.nav.learning import cached_model, spec_key
+    from lfdbook.nav.learning import cache_path, cached_model
     from lfdbook.seeding import check_seed
     from lfdbook.training import cosine_schedule, fit
 
@@ -1178,9 +1178,8 @@ def train_cnep(data: PickPlaceData, *, n_iters: int, seed: int = 0, width: int =
                     gate_on_demos(probe, data))})
                 if found[-1]["information"] >= MIN_GATE_INFORMATION:
                     break
-            best = next((c for c, f in enumerate(found)
-                         if f["information"] >= MIN_GATE_INFORMATION),
-                        int(np.argmax([f["information"] for f in found])))
+            # the loop stops at the first that passes, so it is also the highest score
+            best = int(np.argmax([f["information"] for f in found]))
             s = found[best]["seed"]
             model = candidate(s)
             run(model, s, checkpoint=Path(tmp) / f"c{best}", resume=True)
@@ -1190,7 +1189,8 @@ def train_cnep(data: PickPlaceData, *, n_iters: int, seed: int = 0, width: int =
     start = time.perf_counter()
     model = cached_model("cnep", spec, train, cache_dir=cache_dir)
     if restarts > 1 and cache_dir is not None:  # the selection record beside the checkpoint
-        record = Path(cache_dir) / f"cnep-{spec_key(spec)}.selection.json"
+        path = cache_path("cnep", spec, cache_dir)
+        record = path.with_name(path.name + ".selection.json")
         if selection is not None:
             record.write_text(json.dumps(selection))
         elif record.exists():

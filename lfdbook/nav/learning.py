@@ -30,7 +30,8 @@ from lfdbook._validation import check_positive_int
 from lfdbook.nav.demonstrations import NavEpisodes, simulate_sfm_demonstrations
 from lfdbook.nav.scand import scand_like_set
 
-__all__ = ["CACHE_DIR", "cached_model", "scand_like", "sfm_demonstrations", "spec_key"]
+__all__ = ["CACHE_DIR", "cache_path", "cached_model", "scand_like", "sfm_demonstrations",
+           "spec_key"]
 
 #: Where recorded sets and trained models are kept between notebook runs.
 CACHE_DIR = Path(__file__).resolve().parents[2] / "build" / "cache" / "nav"
@@ -52,6 +53,13 @@ def spec_key(spec: dict) -> str:
 
 def _dir(cache_dir) -> Path | None:
     return None if cache_dir is None else Path(cache_dir)
+
+
+def cache_path(name: str, spec: dict, cache_dir) -> Path | None:
+    """Where :func:`cached_model` keeps the checkpoint of ``spec`` (without the ``.pt``/``.json``
+    suffix), or ``None`` without a cache; files kept beside it add their own suffix."""
+    root = _dir(cache_dir)
+    return None if root is None else root / f"{name}-{spec_key(spec)}"
 
 
 def sfm_demonstrations(n: int = 1500, seed: int = 0, *,
@@ -105,8 +113,7 @@ def cached_model(name: str, spec: dict, train: Callable[[], nn.Module], *,
 
     if not isinstance(name, str) or not name or "/" in name:
         raise ValueError(f"name must be a non-empty file-name prefix, got {name!r}")
-    root = _dir(cache_dir)
-    path = None if root is None else root / f"{name}-{spec_key(spec)}"
+    path = cache_path(name, spec, cache_dir)
     if path is not None and path.with_name(path.name + ".pt").exists():
         return load_model(path)
     model = train()
