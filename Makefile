@@ -57,7 +57,7 @@ $(MATHJAX):
 mathjax: $(MATHJAX)
 
 book: setup
-	$(PY) -m lfdbook.harness book --profile $(PROFILE) --out book
+	$(PY) -m lfdbook.book.harness book --profile $(PROFILE) --out book
 
 test: setup
 	scripts/offline $(PY) -m pytest $(PYTEST_ARGS)
@@ -68,7 +68,7 @@ lab: setup
 	$(VENV)/bin/jupyter lab --notebook-dir=$(CURDIR) $(if $(filter 0,$(shell id -u)),--allow-root) $(LAB_ARGS)
 
 reproduce: setup
-	$(PY) -m lfdbook.harness execute --profile full
+	$(PY) -m lfdbook.book.harness execute --profile full
 
 lint: setup
 	$(VENV)/bin/ruff check lfdbook tests notebooks benchmarks

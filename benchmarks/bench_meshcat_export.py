@@ -1,8 +1,8 @@
 """Serverless meshcat export vs meshcat's own server round trip, for the tour's arm scene.
 
 meshcat's ``Visualizer`` starts a ZeroMQ server process; objects and the animation are sent to
-it and ``static_html()`` asks it for the page.  ``lfdbook.meshcat_scene`` packs the same commands
-in-process.  Both produce a self-contained page; this script times both on the same scene.
+it and ``static_html()`` asks it for the page.  ``lfdbook.sim.meshcat_scene`` packs the same
+commands in-process.  Both produce a self-contained page; this script times both on the same scene.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import numpy as np
 
 
 def _arm_rollout(n_frames: int):
-    from lfdbook import arm
+    from lfdbook.sim import arm
 
     model = arm.planar_arm_model()
     s = np.linspace(0, 1, n_frames)
@@ -23,7 +23,7 @@ def _arm_rollout(n_frames: int):
 
 
 def ours(model, qpos) -> str:
-    from lfdbook.meshcat_scene import scene_from_mujoco
+    from lfdbook.sim.meshcat_scene import scene_from_mujoco
 
     return scene_from_mujoco(model, qpos, fps=40).to_html()
 
@@ -42,7 +42,7 @@ def via_server(vis, scene) -> str:
 def main(n_frames: int = 120, repeats: int = 5) -> None:
     import meshcat
 
-    from lfdbook.meshcat_scene import scene_from_mujoco
+    from lfdbook.sim.meshcat_scene import scene_from_mujoco
 
     model, qpos = _arm_rollout(n_frames)
     t0 = time.perf_counter()

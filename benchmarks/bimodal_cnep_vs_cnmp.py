@@ -3,9 +3,9 @@
 Both models have the thesis' sizes and train with the thesis recipe (batch 32, n_max = m_max =
 10, Adam 3e-4) for the same number of iterations, with the positional-encoding phase; CNEP draws
 one set of context times per batch, CNMP one per sample (each model's better setting; see
-:mod:`lfdbook.experiments`).  Runs go to two one-thread processes.  Prints, per seed, the mean
-absolute deviation from the nearest training demonstration (the thesis' metric), the MSE to it,
-CNEP's routing accuracy, and the mean ± std over seeds with Welch's t-test on the per-seed MADs.
+:mod:`lfdbook.chapters.cnp_from_scratch`).  Runs go to two one-thread processes.  Prints, per seed,
+the mean absolute deviation from the nearest training demonstration (the thesis' metric), the MSE to
+it, CNEP's routing accuracy, and the mean ± std over seeds with Welch's t-test on the per-seed MADs.
 
     .venv/bin/python benchmarks/bimodal_cnep_vs_cnmp.py --iters 15000     # about 3 minutes
 """
@@ -18,7 +18,7 @@ import time
 import numpy as np
 from scipy import stats
 
-from lfdbook.experiments import compare_bimodal
+from lfdbook.chapters.cnp_from_scratch import compare_bimodal
 
 
 def main():

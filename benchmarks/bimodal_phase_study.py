@@ -1,6 +1,7 @@
 """CNEP vs CNMP on the bimodal Table 4.1 protocol: time input and context sampling.
 
-The evidence behind two findings of the core-models work (see :mod:`lfdbook.experiments`):
+The evidence behind two findings of the core-models work (see
+:mod:`lfdbook.chapters.cnp_from_scratch`):
 
 * with the thesis' linear time input neither model learns the bimodal set within CPU minutes,
   while the positional-encoding phase of PEMP (Eq. 5.1) learns it in seconds;
@@ -24,9 +25,13 @@ import time
 import numpy as np
 import torch
 
-from lfdbook import protocols
-from lfdbook.cnep import CNEP
-from lfdbook.experiments import THESIS_BIMODAL_RECIPE, bimodal_setup, make_bimodal_model
+from lfdbook.chapters.cnp_from_scratch import (
+    THESIS_BIMODAL_RECIPE,
+    bimodal_setup,
+    make_bimodal_model,
+)
+from lfdbook.evaluation import protocols
+from lfdbook.models.cnep import CNEP
 from lfdbook.seeding import seed_everything
 from lfdbook.training import fit
 

@@ -3,7 +3,7 @@
 Trains PEMP / CNMP configurations side by side (two one-thread processes) on the simple or
 complex set of thesis Section 5.3.1 and prints, every ``--iters / 4`` iterations, the held-out
 MSE on the unobserved points of 300 of the 1000 tests, then the final scores on all 1000.  Each
-configuration is ``KIND:SIZE:LR`` with a size of ``lfdbook.pemp_experiments.MODEL_SIZES``
+configuration is ``KIND:SIZE:LR`` with a size of ``lfdbook.chapters.pemp_from_scratch.MODEL_SIZES``
 (``author`` is the thesis author's one hidden layer of 256, ``thesis`` the book's two).
 
     .venv/bin/python benchmarks/periodic_probe.py --iters 6000 \
@@ -29,7 +29,7 @@ def parse_config(text: str) -> dict:
 
 
 def main():
-    from lfdbook import pemp_experiments as px
+    from lfdbook.chapters import pemp_from_scratch as px
 
     parser = argparse.ArgumentParser()
     parser.add_argument("--set", default="simple", choices=list(px.PERIODIC_SETS))

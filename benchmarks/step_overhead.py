@@ -28,8 +28,8 @@ import numpy as np
 import torch
 from torch.utils._python_dispatch import TorchDispatchMode
 
-from lfdbook import synthetic
-from lfdbook.cnep import CNEP
+from lfdbook.data import synthetic
+from lfdbook.models.cnep import CNEP
 from lfdbook.training import ContextTargetSampler
 
 aten = torch.ops.aten

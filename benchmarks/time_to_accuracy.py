@@ -7,8 +7,8 @@ the nearest training demonstration over 50 via-point tests); the clock excludes 
 
 The thesis recipe uses the linear time input and one context per sample, as the author's code
 did; the other recipes use the positional-encoding phase and one set of context times per batch
-(why: :mod:`lfdbook.experiments`).  A recipe that never reaches the threshold within the budget
-is reported as such; the speed-up is then a lower bound.
+(why: :mod:`lfdbook.chapters.cnp_from_scratch`).  A recipe that never reaches the threshold within
+the budget is reported as such; the speed-up is then a lower bound.
 
     .venv/bin/python benchmarks/time_to_accuracy.py --budget 300
 """
@@ -20,8 +20,12 @@ import time
 
 import numpy as np
 
-from lfdbook import protocols
-from lfdbook.experiments import THESIS_BIMODAL_RECIPE, bimodal_setup, make_bimodal_model
+from lfdbook.chapters.cnp_from_scratch import (
+    THESIS_BIMODAL_RECIPE,
+    bimodal_setup,
+    make_bimodal_model,
+)
+from lfdbook.evaluation import protocols
 from lfdbook.seeding import seed_everything
 from lfdbook.training import cosine_schedule, fit
 

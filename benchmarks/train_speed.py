@@ -22,11 +22,12 @@ import torch
 from step_overhead import _flops, _RecordMatmuls, interleaved
 from torch import nn
 
-from lfdbook import synthetic
-from lfdbook.cnep import CNEP, batch_entropy, gate_weighted_nll, individual_entropy
-from lfdbook.cnp import CNMP
-from lfdbook.demos import Demonstrations
-from lfdbook.pemp import PEMP, step_index_scale
+from lfdbook.data import synthetic
+from lfdbook.data.demonstrations import Demonstrations
+from lfdbook.models.cnep import CNEP, batch_entropy, gate_weighted_nll, individual_entropy
+from lfdbook.models.cnp import CNMP
+from lfdbook.models.pemp import PEMP
+from lfdbook.models.phases import step_index_scale
 from lfdbook.training import ContextTargetSampler
 
 ROUNDS, BURST = 25, 0.15

@@ -1,6 +1,6 @@
 # Jupyter Book 1 configuration.  The book is built from a staged copy of this folder
 # (build/site/<profile>/) that also holds the notebooks papermill executed and the generated
-# reproduction report; see lfdbook/harness.py.  Nothing here reaches the network at build time.
+# reproduction report; see lfdbook/book/harness.py.  Nothing here reaches the network at build time.
 title: "Learning navigation and manipulation primitives from demonstration"
 author: the lfdbook authors
 copyright: "2026"

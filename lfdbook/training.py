@@ -29,14 +29,16 @@ from pathlib import Path
 import torch
 from torch import nn
 
-from lfdbook.checks import check_positive_float, check_positive_int
-from lfdbook.cnp import Batch
-from lfdbook.demos import Demonstrations
+from lfdbook.data.demonstrations import Demonstrations
+from lfdbook.models.cnp import Batch
+from lfdbook.models.registry import build_model
 from lfdbook.seeding import check_seed
+from lfdbook.validation import check_positive_float, check_positive_int
 
 
 class ContextTargetSampler:
-    """Draws :class:`lfdbook.cnp.Batch` es from a :class:`Demonstrations` set (see module doc)."""
+    """Draws :class:`~lfdbook.models.cnp.Batch` es from a :class:`Demonstrations` set (see the
+    module doc)."""
 
     def __init__(self, demos: Demonstrations, *, batch_size: int, n_max: int, m_max: int,
                  shared_times: bool = False, sizes_per_batch: bool = False, obs_noise=None):
@@ -174,7 +176,8 @@ def fit(
         independent ones per sample.  Each batch then shows fewer distinct contexts, which
         slows a CNMP down (off by default), but a CNEP's gate can no longer balance its experts
         by context size or position and has to split the batch by the values: on the bimodal
-        set this is what makes the gate route by mode (see :mod:`lfdbook.experiments`).
+        set this is what makes the gate route by mode (see
+        :mod:`lfdbook.chapters.cnp_from_scratch`).
     sizes_per_batch
         Draw one ``n`` and one ``m`` per batch (times still per sample), as the thesis author's
         sampler did, instead of one per sample.
@@ -357,33 +360,6 @@ def _check_config(model, path) -> None:
     if cfg != model.config():
         raise ValueError(f"checkpoint {_pt(path)} was written by a different model: "
                          f"{cfg} vs {model.config()}")
-
-
-def build_model(config: dict) -> nn.Module:
-    """Construct a model from its ``config()`` dictionary."""
-    from lfdbook.cnep import CNEP, LossWeights
-    from lfdbook.cnp import CNMP, FFNN, make_phase
-    from lfdbook.pemp import PEMP
-
-    if not isinstance(config, dict) or "class" not in config:
-        raise ValueError(f"a model config is a dict with a 'class' entry, got {config!r}")
-    cfg = dict(config)
-    kind = cfg.pop("class")
-    try:
-        if kind == "FFNN":
-            return FFNN(**cfg)
-        phase_cfg = cfg.pop("phase", None)
-        if kind == "CNMP":
-            return CNMP(**cfg, phase=make_phase(phase_cfg))
-        if kind == "PEMP":
-            return PEMP(**cfg, pe_dim=phase_cfg["dim"], pe_scale=phase_cfg["scale"],
-                        pe_base=phase_cfg["base"])
-        if kind == "CNEP":
-            weights = LossWeights(*cfg.pop("loss_weights"))
-            return CNEP(**cfg, phase=make_phase(phase_cfg), loss_weights=weights)
-    except TypeError as exc:
-        raise ValueError(f"model config does not fit {kind}: {exc}") from None
-    raise ValueError(f"unknown model class {kind!r} in config")
 
 
 def load_model(path: str | Path, *, best: bool = False) -> nn.Module:

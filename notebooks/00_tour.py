@@ -44,9 +44,10 @@ import numpy as np
 from IPython.display import display
 from movement_primitives.promp import ProMP
 
-from lfdbook import arm, meshcat_scene, toy_data
+from lfdbook.data import toy_data
 from lfdbook.profiles import by_profile
 from lfdbook.seeding import seed_everything
+from lfdbook.sim import arm, meshcat_scene
 
 rng = seed_everything(SEED)
 n_demos = by_profile(PROFILE, smoke=8, quick=16, full=32)
@@ -59,8 +60,8 @@ print(f"profile {PROFILE}: {n_demos} demonstrations of {n_steps} steps, seed {SE
 # Imagine a gripper that has to lift over an obstacle on its way from left to right. We record
 # only its height $y(t)$ over normalised time $t \in [0, 1]$. Each demonstration is a smooth bump
 # with its own start, end and amplitude, plus a little sensor noise
-# (`lfdbook.toy_data.lift_demonstrations` documents the formula). Arrays in this book are always
-# shaped `(n_demos, n_steps, n_dims)`.
+# (`lfdbook.data.toy_data.lift_demonstrations` documents the formula). Arrays in this book are
+# always shaped `(n_demos, n_steps, n_dims)`.
 
 # %%
 t, Y = toy_data.lift_demonstrations(n_demos, n_steps, rng)
@@ -138,7 +139,7 @@ assert c_std[i_via] < 0.2 * std[i_via]
 # %% [markdown]
 # ## Replaying the motion on a simulated arm
 #
-# `lfdbook.arm` holds a two-link planar arm in MuJoCo: a shoulder and an elbow hinge, position
+# `lfdbook.sim.arm` holds a two-link planar arm in MuJoCo: a shoulder and an elbow hinge, position
 # actuators, and a fingertip. We let the fingertip travel from $x = 0.15$ m to $x = 0.45$ m while
 # its height follows the conditioned ProMP, turn that path into joint angles with the arm's
 # closed-form inverse kinematics, and let MuJoCo's position controllers track them. MuJoCo's own
@@ -170,8 +171,8 @@ plt.show()
 # %% [markdown]
 # ## The motion in 3-D
 #
-# `lfdbook.meshcat_scene.scene_from_mujoco` turns the model and the recorded joint positions into
-# a self-contained meshcat page: every geom (the floor plane, the box base, the cylinder joint
+# `lfdbook.sim.meshcat_scene.scene_from_mujoco` turns the model and the recorded joint positions
+# into a self-contained meshcat page: every geom (the floor plane, the box base, the cylinder joint
 # housings, the capsule links, the sphere fingertip and the green mesh marker) with its colour,
 # animated frame by frame. No server runs; drag to orbit, scroll to zoom, and open *Controls →
 # Animations* to replay.

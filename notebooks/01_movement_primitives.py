@@ -45,10 +45,10 @@ from movement_primitives.dmp import DMP
 from movement_primitives.promp import ProMP
 from scipy.special import logsumexp
 
-from lfdbook.demos import Demonstrations
+from lfdbook.data.demonstrations import Demonstrations
+from lfdbook.data.synthetic import bimodal_mode_means, bimodal_sinusoids
 from lfdbook.profiles import by_profile
 from lfdbook.seeding import seed_everything
-from lfdbook.synthetic import bimodal_mode_means, bimodal_sinusoids
 
 rng = seed_everything(SEED)
 n_demos = by_profile(PROFILE, smoke=10, quick=20, full=30)
@@ -406,7 +406,7 @@ if PROFILE != "smoke":
 # ## 5. Two modes
 #
 # Now the demonstrations show two different ways of doing the task. The thesis' bimodal set
-# (`lfdbook.synthetic.bimodal_sinusoids`, Section 4.4.3) alternates between
+# (`lfdbook.data.synthetic.bimodal_sinusoids`, Section 4.4.3) alternates between
 # $1.5\sin(2\pi t)$ and $\cos(5\pi t)$, each demonstration with a small constant offset
 # $c \sim 0.05\,\mathcal N(0, 1)$. We fit a ProMP (20 weights, enough for the faster mode) and
 # GMM-GMR (16 components) to it exactly as before.
@@ -609,7 +609,7 @@ if PROFILE != "smoke":
 # * **Chapter 4** builds CNEP, which gives the decoder several *experts* and a *gate* that, like
 #   the responsibilities above, decides from the observations which expert answers. Its Table 4.1
 #   benchmark scores ProMP, GMM-GMR, CNMP and CNEP on this bimodal set with the protocol of
-#   `lfdbook.protocols` (a point where two modes come close, plus the end point).
+#   `lfdbook.evaluation.protocols` (a point where two modes come close, plus the end point).
 
 # %% [markdown]
 # ## Summary

@@ -17,8 +17,8 @@
 # Every model in this book — the navigation controllers of Chapter 3, CNEP in Chapter 4, PEMP in
 # Chapter 5 — is a variation of one network: the **Conditional Neural Process** (CNP), called a
 # Conditional Neural *Movement Primitive* (CNMP) when its input is time. This notebook builds it
-# in small pieces, trains it, shows that `lfdbook.cnp.CNMP` is exactly the same model, and then
-# uses it the way a robot would: condition on a few points, read off a trajectory with its
+# in small pieces, trains it, shows that `lfdbook.models.cnp.CNMP` is exactly the same model, and
+# then uses it the way a robot would: condition on a few points, read off a trajectory with its
 # uncertainty, and force the executed motion through a via point with a PID controller.
 #
 # The recipe (thesis Section 4.2.2):
@@ -41,10 +41,11 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from lfdbook import pid, toy_data
-from lfdbook.cnp import CNMP
-from lfdbook.demos import Demonstrations
-from lfdbook.experiments import bimodal_setup, run_bimodal
+from lfdbook.chapters.cnp_from_scratch import bimodal_setup, run_bimodal
+from lfdbook.control import pid
+from lfdbook.data import toy_data
+from lfdbook.data.demonstrations import Demonstrations
+from lfdbook.models.cnp import CNMP
 from lfdbook.profiles import by_profile
 from lfdbook.seeding import seed_everything
 from lfdbook.training import fit
@@ -58,11 +59,12 @@ print(f"profile {PROFILE}: {scratch_iters} iterations from scratch, {package_ite
 # ## Data
 #
 # One period of a sine per demonstration, $y = a \sin(2\pi t + \varphi)$, with a random
-# amplitude $a \in [0.5, 1.5]$ and phase $\varphi \in [0, \pi]$ (`lfdbook.toy_data.
+# amplitude $a \in [0.5, 1.5]$ and phase $\varphi \in [0, \pi]$ (`lfdbook.data.toy_data.
 # sine_demonstrations`): 64 demonstrations of 100 steps over normalised time $[0, 1]$. One
 # observed point cannot separate amplitude from phase; two or three can — a good stage for
-# watching a CNP's uncertainty shrink. The container `lfdbook.demos.Demonstrations` holds them
-# as `(n_demos, n_steps, d_y)` and splits them, under a seed, into training and validation sets.
+# watching a CNP's uncertainty shrink. The container `lfdbook.data.demonstrations.Demonstrations`
+# holds them as `(n_demos, n_steps, d_y)` and splits them, under a seed, into training and
+# validation sets.
 
 # %%
 t, Y = toy_data.sine_demonstrations(64, 100, rng)
@@ -197,7 +199,7 @@ assert np.mean(losses[-25:]) < np.mean(losses[:25]) - 0.5
 # %% [markdown]
 # ## The package's CNMP is the same model
 #
-# `lfdbook.cnp.CNMP` is built from exactly these parts (an encoder, the masked mean, a query
+# `lfdbook.models.cnp.CNMP` is built from exactly these parts (an encoder, the masked mean, a query
 # network, the softplus head). With the same widths its parameters have the same names and
 # shapes, so we can load our weights into it and compare outputs on the same inputs.
 
@@ -265,7 +267,7 @@ assert mean_std[-1] < mean_std[0]
 # $(t^*, y^*)$ bends the prediction towards it, but a Gaussian model does not promise to hit it.
 # The thesis (Section 4.2.3.3) therefore runs the generated trajectory through a PID controller
 # whose error is the distance to the conditioning point, with a decay so that the correction
-# fades a few steps away. `lfdbook.pid.pid_via_points` does that.
+# fades a few steps away. `lfdbook.control.pid.pid_via_points` does that.
 
 # %%
 via_t = np.array([0.0, 0.5, 1.0])
@@ -370,8 +372,8 @@ if PROFILE != "smoke":
 #   negative log-likelihood on random observation/target splits of the demonstrations.
 # * The masked mean makes the representation independent of how many points are observed —
 #   and of padding, which is what lets one batch mix context sizes.
-# * `lfdbook.cnp.CNMP` is the same model; `lfdbook.training.fit` adds validation, checkpoints and
-#   resume; `model.predict(obs_t, obs_y, query_t)` conditions on any points.
+# * `lfdbook.models.cnp.CNMP` is the same model; `lfdbook.training.fit` adds validation, checkpoints
+#   and resume; `model.predict(obs_t, obs_y, query_t)` conditions on any points.
 # * More observations narrow the predictive band; via points bend the trajectory, and the PID
 #   controller makes the executed motion pass exactly through them.
 # * CNEP adds a gate and several experts; on two modes the gate learns to route each to its own

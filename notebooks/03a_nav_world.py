@@ -42,16 +42,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import lfdbook.nav  # noqa: F401  (registers lfdbook/SocialNav-v0)
-from lfdbook.nav import (
-    demonstrations,
-    local_controller,
-    metrics,
-    plots,
-    scand,
-    scenarios,
-    stats,
-    view3d,
-)
+from lfdbook.evaluation import stats
+from lfdbook.nav import demonstrations, local_controller, metrics, plots, scand, scenarios, view3d
 from lfdbook.nav.baselines import AStarElasticBands
 from lfdbook.nav.sfm import PEDESTRIAN_SFM, ROBOT_SFM, SFMController, social_forces
 from lfdbook.nav.world import Scenario, observation_layout, rollout

@@ -676,8 +676,8 @@ if PROFILE == "full":
 # 1. Give the context the pedestrians' velocities (`include_ped_velocity=True` in
 #    `global_dataset`) and train only on the demonstrations whose pedestrians all stand. Which
 #    helps the static test scenes more?
-# 2. Normalise the targets per dimension (`lfdbook.demos.Normaliser`) so that the lateral
-#    swerve weighs as much in the loss as the along-track progress. Do the plans bend more?
+# 2. Normalise the targets per dimension (`lfdbook.data.demonstrations.Normaliser`) so that the
+#    lateral swerve weighs as much in the loss as the along-track progress. Do the plans bend more?
 # 3. Let the planner pick a side: condition the CNP on a via-point 1.2 m left or right of the
 #    nearest pedestrian (as in check 1), chosen opposite to the pedestrian's offset. How do the
 #    closest distances and the through-pedestrian rate change?

@@ -157,7 +157,7 @@ if PROFILE != "smoke":
 # %% [markdown]
 # ## Training, and how the CNP is conditioned at control time
 #
-# The model is `lfdbook.cnp.CNMP(d_y=2, d_gamma=5, phase=NoPhase())`: an observation is a row
+# The model is `lfdbook.models.cnp.CNMP(d_y=2, d_gamma=5, phase=NoPhase())`: an observation is a row
 # with its velocity, a query is a row. The thesis' Table B.3 network (encoder 256, 384, 512;
 # query network 512, 384, 256; at most 20 observations; Adam at 1e-4) costs six times longer
 # per iteration on our CPU than the 128-unit network we use, with Adam at 1e-3 decaying along a

@@ -52,7 +52,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import lfdbook
-from lfdbook.nav import pipeline_experiments as px
+from lfdbook.chapters import pipeline as px
 from lfdbook.nav import plots, scenarios, view3d
 from lfdbook.nav.baselines import AStarElasticBands
 from lfdbook.nav.failure import Hysteresis, trained_detector
@@ -356,7 +356,7 @@ if PROFILE != "smoke":
 
 # %%
 if PROFILE == "full":
-    from lfdbook.harness import RESULTS_DIR
+    from lfdbook.book.harness import RESULTS_DIR
     from lfdbook.results import ExperimentResult
 
     wall = time.perf_counter() - t_start

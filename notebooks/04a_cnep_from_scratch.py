@@ -21,7 +21,7 @@
 # 1. why one Gaussian per query is not enough when the demonstrations have several modes;
 # 2. the new pieces, written out by hand: the **gate**, $K$ **experts** evaluated as one batched
 #    operation, and the two ways to read a prediction out of them; then the check that
-#    `lfdbook.cnep.CNEP` is the same model;
+#    `lfdbook.models.cnep.CNEP` is the same model;
 # 3. the three loss terms, evaluated on hand-made gates against values we can work out on paper;
 # 4. a training run on the bimodal set, watching the gate split the two modes, and the same run
 #    without the entropy terms;
@@ -30,7 +30,7 @@
 #
 # As in notebook 02, every network here takes the positional encoding of Eq. 5.1 (16 features) as
 # its time input instead of the raw $t$, and CNEP draws one set of context times per batch
-# (`shared_times=True`); `lfdbook.experiments` explains both choices.
+# (`shared_times=True`); `lfdbook.chapters.cnp_from_scratch` explains both choices.
 
 # %% tags=["parameters"]
 PROFILE = "quick"
@@ -46,9 +46,10 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from lfdbook import cnep_figures as cf
-from lfdbook import cnep_protocol
-from lfdbook.cnep import (
+from lfdbook.chapters import cnep_from_scratch as cf
+from lfdbook.chapters.cnep_benchmarks import PE_DIM, VARIANT_WEIGHTS
+from lfdbook.evaluation import cnep_protocol
+from lfdbook.models.cnep import (
     CNEP,
     LossWeights,
     batch_entropy,
@@ -56,15 +57,14 @@ from lfdbook.cnep import (
     individual_entropy,
     rescaled_weights,
 )
-from lfdbook.cnep_experiments import PE_DIM, VARIANT_WEIGHTS
-from lfdbook.pemp import PositionalEncoding, step_index_scale
+from lfdbook.models.phases import PositionalEncoding, step_index_scale
 from lfdbook.profiles import by_profile, get_profile
 from lfdbook.seeding import seed_everything
 from lfdbook.training import ContextTargetSampler
 
 get_profile(PROFILE)  # a clear error for an unknown profile
 seed_everything(SEED)
-torch.set_num_threads(1)  # small networks: a second thread gains little (lfdbook.cnep_experiments)
+torch.set_num_threads(1)  # small networks: a second thread gains little
 trace_iters = by_profile(PROFILE, smoke=60, quick=6000, full=15000)
 trace_every = by_profile(PROFILE, smoke=20, quick=200, full=250)
 fig45_iters = by_profile(PROFILE, smoke=40, quick=6000, full=6000)
@@ -245,8 +245,8 @@ for mode in ("wta", "moe"):
 #
 # ### The package's CNEP is the same model
 #
-# `lfdbook.cnep.CNEP` is assembled from the same parts: the encoder and masked mean of
-# `lfdbook.cnp`, `gate = nn.Linear(latent, K)`, and `ExpertMLP`, which holds the stacked
+# `lfdbook.models.cnep.CNEP` is assembled from the same parts: the encoder and masked mean of
+# `lfdbook.models.cnp`, `gate = nn.Linear(latent, K)`, and `ExpertMLP`, which holds the stacked
 # weights above as parameters. We load our weights into one and compare every output.
 
 # %%
@@ -266,7 +266,8 @@ x = query_input(r, batch.query_t)
 with torch.no_grad():
     gap_copies = max(float((package.experts.expert(k)(x) - experts[k](x)).abs().max())
                      for k in range(K))
-print(f"our model vs lfdbook.cnep.CNEP (means, stds, gate): largest difference {gap_package:.1e}")
+print(f"our model vs lfdbook.models.cnep.CNEP (means, stds, gate): "
+      f"largest difference {gap_package:.1e}")
 print(f"ExpertMLP.expert(k) vs our expert k: largest difference {gap_copies:.1e}")
 assert gap_package < 1e-5 and gap_copies < 1e-5
 
@@ -357,8 +358,8 @@ assert float(logits.grad.abs().max()) < 1e-6
 # ### The signs, and the rescaling by $K$
 #
 # Eq. 4.2 in the thesis adds $+\alpha_2 \mathcal L_{batch}$, while the text says batch entropy
-# is maximised; the author's code *subtracts* it, and so does `lfdbook.cnep.cnep_loss`. (With a
-# plus sign the loss would reward the collapse.)
+# is maximised; the author's code *subtracts* it, and so does `lfdbook.models.cnep.cnep_loss`. (With
+# a plus sign the loss would reward the collapse.)
 #
 # The coefficients were tuned for $K = 2$, and every published run rescaled them with $K$
 # (`rescaled_weights`): $\alpha_1 K / 2$ undoes the $1/K$ inside $\mathcal L_{rec}$, and the
@@ -381,10 +382,10 @@ print("Table 4.2's variants (before rescaling):",
 # ## 4. Watching the gate split the modes
 #
 # We train a CNEP with $K = 2$ experts on the bimodal set of Table 4.1 (128 training and 32
-# validation trajectories of two sinusoid families; `lfdbook.cnep_protocol.cnep_dataset`) with
-# the author's recipe: batch 32, up to 10 observations and 10 targets, Adam $3 \cdot 10^{-4}$.
-# Every `trace_every` iterations a callback conditions each *validation* trajectory on the same
-# 3 random points and averages the gate over each mode (`cnep_experiments.mode_gates`).
+# validation trajectories of two sinusoid families; `lfdbook.evaluation.cnep_protocol.cnep_dataset`)
+# with the author's recipe: batch 32, up to 10 observations and 10 targets, Adam $3 \cdot 10^{-4}$.
+# Every `trace_every` iterations a callback conditions each *validation* trajectory on the same 3
+# random points and averages the gate over each mode (`cnep_experiments.mode_gates`).
 # `cnep_figures.gate_trace` does all that and returns the trace.
 #
 # Next to it, the same network, seed and batches with only the reconstruction term
@@ -623,7 +624,7 @@ print(f"notebook wall time: {time.perf_counter() - notebook_start:.1f} s (profil
 #
 # * CNEP keeps CNMP's encoder and masked mean and replaces the single query network by a gate,
 #   $\mathrm{softmax}(\mathrm{Linear}(r))$, and $K$ experts of the same shape, evaluated as
-#   one batched operation (`ExpertMLP`). Our hand-written model and `lfdbook.cnep.CNEP` give
+#   one batched operation (`ExpertMLP`). Our hand-written model and `lfdbook.models.cnep.CNEP` give
 #   the same outputs from the same weights.
 # * The loss is the gate-weighted NLL ($1/K$ included), *minus* the batch entropy (all experts
 #   used) *plus* the individual entropy (each trajectory assigned confidently), with the

@@ -16,8 +16,8 @@
 #
 # Notebook 04a built CNEP and watched its gate split two modes. This notebook measures it the
 # way thesis Section 4.4.3 does, against every baseline the thesis names, on one protocol that
-# is fixed in the package (`lfdbook.cnep_protocol`, `lfdbook.cnep_experiments`) so that this
-# notebook, the tests and the reproduction report all see the same numbers.
+# is fixed in the package (`lfdbook.evaluation.cnep_protocol`, `lfdbook.chapters.cnep_benchmarks`)
+# so that this notebook, the tests and the reproduction report all see the same numbers.
 #
 # 1. The data sets and the via-point tests (Figure 4.7, left column).
 # 2. Table 4.1: ProMP, GMM-GMR (two kinds), a parameter-matched CNMP, Stable MP and CNEP.
@@ -27,7 +27,7 @@
 #
 # Under the `full` profile every network trains for 30,000 iterations with 3 seeds (69
 # trainings plus 9 Stable MP fits, about 85 minutes on two cores); trainings are cached under
-# `build/cache/cnep`, so `python -m lfdbook.cnep_experiments --profile full` can run them
+# `build/cache/cnep`, so `python -m lfdbook.chapters.cnep_benchmarks --profile full` can run them
 # ahead and this notebook then only assembles the tables (the `full` numbers are in the
 # reproduction report and in the text below). `quick` runs every step with one seed, 4,000
 # iterations, a smaller size sweep for the baselines and only the 4-mode column of Table 4.2
@@ -46,8 +46,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import lfdbook
-from lfdbook import cnep_experiments as cx
-from lfdbook import cnep_protocol
+from lfdbook.chapters import cnep_benchmarks as cx
+from lfdbook.evaluation import cnep_protocol
 from lfdbook.profiles import get_profile
 from lfdbook.seeding import seed_everything
 
@@ -61,7 +61,8 @@ notebook_start = time.perf_counter()
 # %% [markdown]
 # ## The data sets and the tests
 #
-# Three families (formulas in `lfdbook.synthetic`, seeds in `lfdbook.cnep_protocol`):
+# Three families (formulas in `lfdbook.data.synthetic`, seeds in
+# `lfdbook.evaluation.cnep_protocol`):
 #
 # * **unimodal**: the classic ProMP toy, 30 trajectories of 100 steps (24 train / 6 validation);
 # * **bimodal**: two sinusoids, $1.5 \sin 2\pi t$ and $\sin(5\pi t + \pi/2)$, 80 trajectories
@@ -110,7 +111,7 @@ plt.show()
 #   (each demonstration one 200-dimensional vector, reduced by PCA so that EM is well posed),
 #   conditioned on the entries at the observed times. 1 to 12 components.
 # * **GMR with time input**, the textbook kind: a mixture over points $(t, y)$, regressed on
-#   $t$, its component weights updated by the observations (`lfdbook.mp_baselines.TimeGMR`).
+#   $t$, its component weights updated by the observations (`lfdbook.baselines.classical.TimeGMR`).
 #   4 to 20 components.
 
 # %%
@@ -159,12 +160,12 @@ for name in ("bimodal", "multimodal"):
 # ## The networks
 #
 # One training per (method, data set, seed, K) with the settings of
-# `lfdbook.cnep_experiments`: thesis sizes (one hidden layer of 128 in the encoder and in each
-# expert, latent 128; K = 2 unimodal and bimodal, K = 4 multimodal), a CNMP with the same
-# encoder and a query network widened to the same parameter count, the positional-encoding
-# phase for all of them (raw time does not learn these sets within a CPU budget: notebook 02),
-# the author's recipe, and the best weights on the validation split kept. Stable MP is our
-# compact version (`lfdbook.stable_mp`; its deviations from the original are listed there).
+# `lfdbook.chapters.cnep_benchmarks`: thesis sizes (one hidden layer of 128 in the encoder and in
+# each expert, latent 128; K = 2 unimodal and bimodal, K = 4 multimodal), a CNMP with the same
+# encoder and a query network widened to the same parameter count, the positional-encoding phase for
+# all of them (raw time does not learn these sets within a CPU budget: notebook 02), the author's
+# recipe, and the best weights on the validation split kept. Stable MP is our compact version
+# (`lfdbook.baselines.stable_mp`; its deviations from the original are listed there).
 
 # %%
 jobs = cx.all_jobs(PROFILE)
@@ -174,7 +175,8 @@ runs = cx.run_grid(jobs, processes=cfg["processes"],
 grid_s = time.perf_counter() - start
 train_s = sum(r["wall_s"] for r in runs)
 print(f"{len(runs)} trainings: {grid_s:.0f} s wall here, {train_s:.0f} s of training in all "
-      f"(full runs come from the cache when `python -m lfdbook.cnep_experiments` ran first)")
+      "(full runs come from the cache when `python -m lfdbook.chapters.cnep_benchmarks` "
+      "ran first)")
 for d in cx.TABLE_4_1_SETS:
     cnep, cnmp = cx.select_runs(runs, "CNEP", d), cx.select_runs(runs, "CNMP", d)
     print(f"{d:10s} parameters: CNEP-{cx.DEFAULT_EXPERTS[d]} {cnep[0]['n_params']:,}, "
@@ -262,7 +264,7 @@ for d in ("bimodal", "multimodal"):
 # ### The training budget
 #
 # Our networks train for 30,000 iterations; the author's ran for hundreds of thousands. To see
-# whether the multimodal ranking is a matter of budget, `python -m lfdbook.cnep_experiments
+# whether the multimodal ranking is a matter of budget, `python -m lfdbook.chapters.cnep_benchmarks
 # --budget 90000` trained CNEP-4 and the matched CNMP on the multimodal set for 90,000
 # iterations (seed 0) and scored the *current* weights on the 50 tests every 4,500 iterations
 # (no best-model selection). The curves are saved in `results/curves/cnep_budget.json`; the
@@ -274,7 +276,8 @@ if PROFILE == "full" and not budget_path.is_file():
     cx._budget_main(90000)
 budget = json.loads(budget_path.read_text()) if budget_path.is_file() else None
 if budget is None:
-    print("no budget study saved yet: run python -m lfdbook.cnep_experiments --budget 90000")
+    print("no budget study saved yet: run "
+          "python -m lfdbook.chapters.cnep_benchmarks --budget 90000")
 else:
     fig, ax = plt.subplots(figsize=(7, 3.4))
     for c in budget["curves"]:
@@ -436,7 +439,7 @@ if PROFILE == "full":
 
     out = Path(lfdbook.__file__).resolve().parent.parent / "results"
     wall = time.perf_counter() - notebook_start + train_s / cfg["processes"]
-    command = ("python -m lfdbook.cnep_experiments --profile full, then make reproduce "
+    command = ("python -m lfdbook.chapters.cnep_benchmarks --profile full, then make reproduce "
                "(notebooks/04b_cnep_benchmarks.py, PROFILE=full)")
     for name, result in (("table_4_1", t41), ("table_4_2", t42), ("table_4_3", t43)):
         ExperimentResult(name, PROFILE, list(cfg["seeds"]), result["rows"], wall,
@@ -461,7 +464,7 @@ if PROFILE == "full":
 # ## Exercises
 #
 # 1. Give the multimodal set real within-mode variation: copy
-#    `lfdbook.synthetic.multimodal_sinusoids`, which adds only an offset, and scale each
+#    `lfdbook.data.synthetic.multimodal_sinusoids`, which adds only an offset, and scale each
 #    trajectory's amplitude by $1 + 0.1\,\varepsilon$ and shift its phase by $0.05\,\varepsilon'$.
 #    Re-run the classical baselines. Which of them still solve the set exactly, and why?
 # 2. Move the intermediate test point away from where the modes cross (say, to where they are

@@ -25,7 +25,7 @@
 # We have no Baxter, so this notebook rebuilds the experiment in MuJoCo and measures it:
 #
 # 1. the scene: the Baxter model that ships with the `robosuite` wheel, a table, a box and a
-#    button (`lfdbook.baxter`, `lfdbook.baxter_obstacle`);
+#    button (`lfdbook.sim.baxter`, `lfdbook.chapters.baxter_obstacle`);
 # 2. two scripted, smooth demonstrations, executed through inverse kinematics and recorded as
 #    the 7 joint angles and the 7-D end-effector pose;
 # 3. a CNMP and a CNEP with two experts, with equal parameter counts, trained in each of the
@@ -52,10 +52,11 @@ from IPython.display import display
 from matplotlib.patches import Circle, Rectangle
 
 import lfdbook
-from lfdbook import baxter, meshcat_scene, pid
-from lfdbook import baxter_obstacle as bo
+from lfdbook.chapters import baxter_obstacle as bo
+from lfdbook.control import pid
 from lfdbook.profiles import get_profile
 from lfdbook.seeding import seed_everything
+from lfdbook.sim import baxter, meshcat_scene
 
 get_profile(PROFILE)  # a clear error for an unknown profile
 seed_everything(SEED)
@@ -197,7 +198,7 @@ plt.show()
 #
 # ## Training
 #
-# Both networks have Chapter 4's synthetic sizes (`lfdbook.cnep_experiments`): one hidden
+# Both networks have Chapter 4's synthetic sizes (`lfdbook.chapters.cnep_benchmarks`): one hidden
 # layer of 128 units in the encoder, a latent of 128, the 16-feature positional encoding of
 # the time, and one hidden layer of 128 in each CNEP expert. The CNMP's query network is
 # widened until the two models have the same number of parameters. CNEP uses the author's
@@ -238,16 +239,15 @@ print("check: parameter counts within 1 %:",
 #
 # A prediction is a distribution's mean, and it need not start exactly where the robot is.
 # Section 4.2.3.3 therefore runs it through a PID controller whose error is the gap to the
-# conditioning point, with a decay so that the correction fades out. `lfdbook.pid` does this in
-# two steps. First, the offset at the via point is added to the prediction with a triangular
-# weight that falls to zero within `decay_steps` steps. Second, a feed-forward PID follower
-# tracks the bent reference from the robot's actual start. Here the robot starts exactly at
-# the conditioning point, which is also where the bent reference starts, so the follower's
-# error is zero throughout and it reproduces the reference (the check below prints the
-# largest difference): only the via-point blend changes the prediction. The follower matters
-# when the robot starts elsewhere. Afterwards a Cartesian trajectory becomes joints through
-# IK, warm-started at the start joints; a joint trajectory is executed as it is (clipped to
-# the joint limits).
+# conditioning point, with a decay so that the correction fades out. `lfdbook.control.pid` does this
+# in two steps. First, the offset at the via point is added to the prediction with a triangular
+# weight that falls to zero within `decay_steps` steps. Second, a feed-forward PID follower tracks
+# the bent reference from the robot's actual start. Here the robot starts exactly at the
+# conditioning point, which is also where the bent reference starts, so the follower's error is zero
+# throughout and it reproduces the reference (the check below prints the largest difference): only
+# the via-point blend changes the prediction. The follower matters when the robot starts elsewhere.
+# Afterwards a Cartesian trajectory becomes joints through IK, warm-started at the start joints; a
+# joint trajectory is executed as it is (clipped to the joint limits).
 #
 # The figure shows one such step for the first start below: the prediction's lateral
 # coordinate, the executed one, and the start they must pass through.

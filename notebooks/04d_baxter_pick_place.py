@@ -25,8 +25,8 @@
 # saw at that moment, and when the experimenters changed the rack twice during a run, the gate
 # handed the task to another expert and the glass still ended in a free place.
 #
-# We rebuild that in MuJoCo (`lfdbook.baxter_pick_place`, on the Baxter of `lfdbook.baxter`)
-# and measure it:
+# We rebuild that in MuJoCo (`lfdbook.chapters.baxter_pick_place`, on the Baxter of
+# `lfdbook.sim.baxter`) and measure it:
 #
 # 1. the scene, its four scenarios and the top camera;
 # 2. the kinematic grasp: how a glass is "held" without a contact simulation;
@@ -58,11 +58,11 @@ import numpy as np
 import torch
 from IPython.display import display
 
-from lfdbook import baxter_pick_place as pp
-from lfdbook import meshcat_scene
-from lfdbook.baxter import quat_angle
+from lfdbook.chapters import baxter_pick_place as pp
 from lfdbook.profiles import by_profile, get_profile
 from lfdbook.seeding import seed_everything
+from lfdbook.sim import meshcat_scene
+from lfdbook.sim.baxter import quat_angle
 
 get_profile(PROFILE)  # a clear error for an unknown profile
 rng = seed_everything(SEED)
@@ -84,7 +84,7 @@ notebook_start = time.perf_counter()
 # %% [markdown]
 # ## The scene
 #
-# `pp.scene_spec()` starts from `lfdbook.baxter.base_spec()` (Baxter, its right gripper and a
+# `pp.scene_spec()` starts from `lfdbook.sim.baxter.base_spec()` (Baxter, its right gripper and a
 # table) and adds:
 #
 # * the **glass**: a foot, a stem and a bowl, three cylinders on one body with a free joint, so
@@ -411,16 +411,16 @@ plt.show()
 #   split. In the previous version of this notebook, training seed 0 gave scenarios 1 and 2 the
 #   same expert and shared scenario 3 between two experts by phase (one for about the first half
 #   of the run, one for the rest); with 40,000 iterations instead of 20,000 the split stayed. Such
-#   a gate shows without labels: `lfdbook.cnep.gate_information` is the mutual information between
-#   the demonstration and the expert the gate picks at one of its steps, divided by $\log K$. It
-#   is 1 when every expert answers an equal share of the demonstrations and each demonstration
-#   keeps its expert at every step; an expert left unused, or a demonstration split between two,
-#   lowers it. `restarts=3` trains a candidate for 1/8 of the iterations, keeps it if this score
-#   reaches `pp.MIN_GATE_INFORMATION` (0.95), and otherwise tries the next seed (`seed + 1000 c`),
-#   at most three; the kept candidate then continues exactly where it stopped (its optimiser and
-#   sampler are resumed). A training seed whose first candidate passes gives the same network as
-#   training without restarts. The threshold lies between what we measured in development after
-#   2,500 iterations: 0.85 for the split above, 0.98 to 0.995 for the clean ones. The thesis
+#   a gate shows without labels: `lfdbook.models.cnep.gate_information` is the mutual information
+#   between the demonstration and the expert the gate picks at one of its steps, divided by $\log
+#   K$. It is 1 when every expert answers an equal share of the demonstrations and each
+#   demonstration keeps its expert at every step; an expert left unused, or a demonstration split
+#   between two, lowers it. `restarts=3` trains a candidate for 1/8 of the iterations, keeps it if
+#   this score reaches `pp.MIN_GATE_INFORMATION` (0.95), and otherwise tries the next seed (`seed +
+#   1000 c`), at most three; the kept candidate then continues exactly where it stopped (its
+#   optimiser and sampler are resumed). A training seed whose first candidate passes gives the same
+#   network as training without restarts. The threshold lies between what we measured in development
+#   after 2,500 iterations: 0.85 for the split above, 0.98 to 0.995 for the clean ones. The thesis
 #   trains once; Exercise 3 trains without restarts.
 #
 # Which expert answers which scenario is read off the trained gate: conditioned on every single

@@ -40,9 +40,10 @@ import numpy as np
 import torch
 
 import lfdbook
-from lfdbook import pemp_experiments as px
-from lfdbook.cnp import CNMP
-from lfdbook.pemp import PEMP, PositionalEncoding, step_index_scale
+from lfdbook.chapters import pemp_from_scratch as px
+from lfdbook.models.cnp import CNMP
+from lfdbook.models.pemp import PEMP
+from lfdbook.models.phases import PositionalEncoding, step_index_scale
 from lfdbook.profiles import get_profile
 from lfdbook.seeding import seed_everything
 
@@ -180,7 +181,7 @@ obs = (torch.rand(3, 5, 1), torch.rand(3, 5, 1), torch.ones(3, 5, dtype=torch.bo
 gamma_o, gamma_q = torch.rand(3, 5, 1), torch.rand(3, 7, 1)
 same = torch.equal(pemp_by_hand(*obs, query, gamma_o, gamma_q)[0],
                    pemp_pkg(*obs, query, gamma_o, gamma_q)[0])
-print(f"CNMP with the encoding as phase == lfdbook.pemp.PEMP: {same}")
+print(f"CNMP with the encoding as phase == lfdbook.models.pemp.PEMP: {same}")
 assert same
 for kind in ("CNMP", "PEMP"):
     model = px.make_periodic_model(kind)
@@ -196,7 +197,7 @@ for size in px.SMALLER_SIZES:
 # ## The contextual ProMP, conditioned properly
 #
 # The thesis' baseline is a ProMP per basis count whose weight distribution depends on the
-# frequency through a Gaussian mixture over $[g, w]$ (Section 5.3; `lfdbook.promp_baseline`):
+# frequency through a Gaussian mixture over $[g, w]$ (Section 5.3; `lfdbook.baselines.promp`):
 # conditioning the mixture on $g$ gives the weight prior of that frequency, and conditioning the
 # ProMP on the observed points gives the prediction. Two things about the thesis' numbers:
 #

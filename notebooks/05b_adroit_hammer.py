@@ -45,11 +45,11 @@ import torch
 from IPython.display import display
 
 import lfdbook
-from lfdbook import adroit
-from lfdbook import adroit_experiments as ax
-from lfdbook.meshcat_scene import scene_from_mujoco
+from lfdbook.chapters import adroit_hammer as ax
 from lfdbook.profiles import get_profile
 from lfdbook.seeding import seed_everything
+from lfdbook.sim import adroit
+from lfdbook.sim.meshcat_scene import scene_from_mujoco
 
 get_profile(PROFILE)  # a clear error for an unknown profile
 seed_everything(SEED)
@@ -99,7 +99,7 @@ plt.show()
 # %% [markdown]
 # ## A scripted expert
 #
-# `lfdbook.adroit.expert_targets` plans all 200 targets at once from two numbers, the nail
+# `lfdbook.sim.adroit.expert_targets` plans all 200 targets at once from two numbers, the nail
 # height seen after reset and the number of strikes:
 #
 # * steps 0-54: the hand opens, pitches down over the handle and closes (fingers and thumb
@@ -232,7 +232,7 @@ plt.show()
 #   stayed flat (RMSE 0.45 in action units, the swing's own spread is 0.47). Both networks
 #   therefore train on the $\beta$-NLL of Seitzer et al. (2022),
 #   $\operatorname{sg}(\sigma)^{2\beta}\,\mathrm{NLL}$ with $\beta = 1$, which gives every target
-#   the squared error's gradient on the mean and still fits $\sigma$ (`lfdbook.cnp.beta_nll`;
+#   the squared error's gradient on the mean and still fits $\sigma$ (`lfdbook.models.cnp.beta_nll`;
 #   RMSE 0.05 in the same probe). The thesis used the plain NLL.
 # * **PEMP's frequency scale.** The author encoded the step index times 0.2, which suits
 #   1200-step trajectories with at most 5 cycles. Here a 6-strike swing repeats every 18 steps,

@@ -28,7 +28,7 @@
 # cap.
 #
 # 1. the scene: the UR10 of `example-robot-data`, a three-finger gripper, a thermos whose cap
-#    turns on a hinge only when the fingers drag it round by friction (`lfdbook.ur10`);
+#    turns on a hinge only when the fingers drag it round by friction (`lfdbook.sim.ur10`);
 # 2. a scripted expert that twists, lets go, turns back and grasps again, 3 to 6 times;
 # 3. Figure 5.8 from 20 such demonstrations, a CNMP and a PEMP trained with identical settings
 #    on all seven columns (six joints and the gripper), the held-out error on wrist 3, and
@@ -54,10 +54,10 @@ import torch
 from IPython.display import display
 
 import lfdbook
-from lfdbook import meshcat_scene, ur10
-from lfdbook import ur10_experiments as ux
+from lfdbook.chapters import ur10_bottle as ux
 from lfdbook.profiles import get_profile
 from lfdbook.seeding import seed_everything
+from lfdbook.sim import meshcat_scene, ur10
 
 get_profile(PROFILE)  # a clear error for an unknown profile
 seed_everything(SEED)
@@ -206,8 +206,8 @@ print("constant columns (std < 1e-9 rad):", np.flatnonzero(spread < 1e-9).tolist
 # target's NLL is multiplied by $\sigma^{2\beta}$ with $\sigma$ held fixed (no gradient through
 # the weight). With $\beta = 1$ the mean's gradient is $(\mu - y)$, that of the squared error, for
 # every target, and the optimal $\sigma$ of each target is still its error's spread
-# (`lfdbook.cnp.beta_nll`; `nll_beta=1` in `ux.train_ur10`, the default here). The curves below
-# are the plain NLL of the batches, logged alongside.
+# (`lfdbook.models.cnp.beta_nll`; `nll_beta=1` in `ux.train_ur10`, the default here). The curves
+# below are the plain NLL of the batches, logged alongside.
 
 # %%
 runs = {}

@@ -37,7 +37,7 @@
 # | PE-CNEP | $\mathrm{PE}(t)$ | gate + 3 experts |
 # | PE-CNEP-both | $[t, \mathrm{PE}(t)]$ | gate + 3 experts |
 #
-# Everything lives in `lfdbook.beyond_pe_cnep`; the models are the package's `CNMP` and `CNEP`
+# Everything lives in `lfdbook.chapters.pe_cnep`; the models are the package's `CNMP` and `CNEP`
 # with a different `phase` module (`LinearPhase`, `PositionalEncoding`, `LinearAndPositional`).
 
 # %% tags=["parameters"]
@@ -51,7 +51,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import lfdbook
-from lfdbook import beyond_pe_cnep as bp
+from lfdbook.chapters import pe_cnep as bp
 from lfdbook.profiles import get_profile
 from lfdbook.seeding import seed_everything
 
@@ -114,7 +114,7 @@ plt.show()
 # within one trajectory.
 
 # %%
-from lfdbook.pemp import PositionalEncoding, step_index_scale
+from lfdbook.models.phases import PositionalEncoding, step_index_scale
 
 for name, enc in [("this study", bp.make_phase("positional")),
                   ("step index", PositionalEncoding(bp.PE_DIM, step_index_scale(200)))]:

@@ -37,7 +37,7 @@
 #    held-out scenes of the bimodal distribution itself, with paired tests;
 # 4. we look at what the gate does, and at what changes when the planner is told a side.
 #
-# The code is in `lfdbook.nav.global_cnep`.
+# The code is in `lfdbook.chapters.global_cnep`.
 
 # %% tags=["parameters"]
 PROFILE = "quick"
@@ -51,7 +51,7 @@ import numpy as np
 from scipy import stats
 
 import lfdbook
-from lfdbook.nav import global_cnep as gcnep
+from lfdbook.chapters import global_cnep as gcnep
 from lfdbook.nav import global_controller as gc
 from lfdbook.nav import metrics, scenarios
 from lfdbook.nav.demonstrations import global_context
@@ -142,12 +142,12 @@ plt.show()
 # | planning | conditioned on start (t = 0) and goal (t = 1) | the same, winner-take-all |
 #
 # **The recipe** is the thesis': each sample is conditioned on 1 to 10 random points of its
-# demonstration and scored on 1 to 10 others. As in Chapter 4 (`lfdbook.experiments`), the CNEP
-# draws one set of observation times per batch (`shared_times`), which its gate needs in order
-# to route by the observed values rather than by where the observations sit; the CNP draws them
-# per sample, its better setting. Same demonstrations, iterations and seeds for both. A
-# secondary check trains both with the conditioning the planner uses, exactly the start and
-# the goal (`recipe="endpoints"`).
+# demonstration and scored on 1 to 10 others. As in Chapter 4 (`lfdbook.chapters.cnp_from_scratch`),
+# the CNEP draws one set of observation times per batch (`shared_times`), which its gate needs in
+# order to route by the observed values rather than by where the observations sit; the CNP draws
+# them per sample, its better setting. Same demonstrations, iterations and seeds for both. A
+# secondary check trains both with the conditioning the planner uses, exactly the start and the goal
+# (`recipe="endpoints"`).
 #
 # The CNEP carries a second query network, so it has more parameters than the CNP (printed
 # below). We keep the CNP at the size of Table B.2 instead of widening it; the exercises ask

@@ -24,7 +24,7 @@
 # This notebook adds the missing input and nothing else. The row becomes
 # $X = [d_{goal},\ d_{ped},\ \dot d_{ped},\ \text{mask}]$: the position-only row of notebook 3c
 # with the nearest person's velocity beside their position, in the same robot-centred frame
-# (`lfdbook.nav.local_velocity`). The demonstrations (the same 1500 SFM runs, same stream
+# (`lfdbook.chapters.local_velocity`). The demonstrations (the same 1500 SFM runs, same stream
 # seed), the rows kept, the network, the training recipe and the conditioning at control time
 # are those of the position-only controller. Two velocity inputs are compared:
 #
@@ -53,8 +53,8 @@ import warnings
 import matplotlib.pyplot as plt
 import numpy as np
 
+from lfdbook.chapters import local_velocity as lv
 from lfdbook.nav import local_controller as lc
-from lfdbook.nav import local_velocity as lv
 from lfdbook.nav import plots
 from lfdbook.nav.learning import sfm_demonstrations
 from lfdbook.nav.scenarios import book_suite
@@ -536,7 +536,7 @@ print(f"notebook ran in {time.perf_counter() - notebook_start:.0f} s")
 # ## Summary
 #
 # * The velocity-aware local controller is the thesis' local CNP with two more inputs, the
-#   nearest person's velocity in the robot's frame (`lfdbook.nav.local_velocity`); data,
+#   nearest person's velocity in the robot's frame (`lfdbook.chapters.local_velocity`); data,
 #   network, training and control loop are unchanged, so any difference comes from the input.
 # * From positions alone, a person walking at the robot and one walking away look the same,
 #   yet the demonstrator treats them very differently; a CNP that sees the person's own

@@ -30,8 +30,9 @@
 # family of Chapter 4 with 2, 3, 4, 5 and 6 modes, and we look at what the batch-entropy term,
 # whose job is to make the gate use *all* experts, does to the count.
 #
-# Everything reusable lives in `lfdbook.expert_count`; trainings are cached in
-# `build/cache/expert_count` (`python -m lfdbook.expert_count --profile full` runs them ahead).
+# Everything reusable lives in `lfdbook.chapters.expert_count`; trainings are cached in
+# `build/cache/expert_count` (`python -m lfdbook.chapters.expert_count --profile full` runs them
+# ahead).
 
 # %% tags=["parameters"]
 PROFILE = "quick"
@@ -46,7 +47,7 @@ import numpy as np
 from scipy import stats
 
 import lfdbook
-from lfdbook import expert_count as ec
+from lfdbook.chapters import expert_count as ec
 from lfdbook.profiles import get_profile
 from lfdbook.seeding import seed_everything
 
@@ -122,12 +123,12 @@ assert example["usage_above"] == 4 and example["winners_above"] == 2
 
 # %% [markdown]
 # The pruning rule is: **keep the experts whose win share on the validation tests is at least
-# $\tau$**, drop the others (`lfdbook.expert_count.prune_experts`). Dropping an expert removes
-# its network and its row of the gate; the softmax over the remaining logits is the old gate
-# restricted to the kept experts and renormalised, and the kept experts compute exactly what
-# they computed before. So a trajectory whose winner survives gets the same prediction as
-# before pruning; only trajectories won by a pruned expert change hands. Optionally, the
-# pruned model is trained a little more (a short fine-tune at a tenth of the learning rate).
+# $\tau$**, drop the others (`lfdbook.chapters.expert_count.prune_experts`). Dropping an expert
+# removes its network and its row of the gate; the softmax over the remaining logits is the old gate
+# restricted to the kept experts and renormalised, and the kept experts compute exactly what they
+# computed before. So a trajectory whose winner survives gets the same prediction as before pruning;
+# only trajectories won by a pruned expert change hands. Optionally, the pruned model is trained a
+# little more (a short fine-tune at a tenth of the learning rate).
 #
 # ## Training
 #
@@ -285,9 +286,9 @@ print_recovered(keeps_share["over"], "rule 1")
 # question about the error, so rule 2 asks it on the validation tests: starting from rule 1's
 # experts, remove the expert whose removal gives the lowest validation MAD (its trajectories go
 # to their next-best expert), and repeat while the MAD rises by at most a fraction `tol` of
-# rule 1's (`lfdbook.expert_count.merge_path`). The tolerance is tuned like $\tau$, once, on
-# the 4-mode set. Removing a duplicate costs nothing; removing the only expert of a mode costs
-# a lot, which is what makes the choice of `tol` easy if the rule works.
+# rule 1's (`lfdbook.chapters.expert_count.merge_path`). The tolerance is tuned like $\tau$, once,
+# on the 4-mode set. Removing a duplicate costs nothing; removing the only expert of a mode costs a
+# lot, which is what makes the choice of `tol` easy if the rule works.
 
 # %%
 start = time.perf_counter()

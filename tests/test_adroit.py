@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from lfdbook import adroit
-from lfdbook import adroit_experiments as ax
+from lfdbook.chapters import adroit_hammer as ax
+from lfdbook.sim import adroit
 
 
 @pytest.fixture(scope="module")

@@ -16,12 +16,13 @@ import numpy as np
 import pytest
 import torch
 
-from lfdbook import adroit
-from lfdbook import adroit_experiments as ax
-from lfdbook.cnp import CNMP
-from lfdbook.demos import Demonstrations
-from lfdbook.pemp import PEMP, step_index_scale
+from lfdbook.chapters import adroit_hammer as ax
+from lfdbook.data.demonstrations import Demonstrations
+from lfdbook.models.cnp import CNMP
+from lfdbook.models.pemp import PEMP
+from lfdbook.models.phases import step_index_scale
 from lfdbook.seeding import seed_everything
+from lfdbook.sim import adroit
 from lfdbook.training import cosine_schedule, fit
 
 COLUMNS = [0, 1, 2]

@@ -4,11 +4,12 @@ import numpy as np
 import pytest
 import torch
 
-from lfdbook import pid, synthetic
-from lfdbook.cnep import CNEP
-from lfdbook.cnp import CNMP
-from lfdbook.demos import Demonstrations
-from lfdbook.pemp import PositionalEncoding
+from lfdbook.control import pid
+from lfdbook.data import synthetic
+from lfdbook.data.demonstrations import Demonstrations
+from lfdbook.models.cnep import CNEP
+from lfdbook.models.cnp import CNMP
+from lfdbook.models.phases import PositionalEncoding
 from lfdbook.profiles import get_profile
 from lfdbook.training import ContextTargetSampler, fit, load_model, save_checkpoint
 

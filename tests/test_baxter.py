@@ -1,4 +1,4 @@
-"""The simulated Baxter (lfdbook.baxter): model from the robosuite wheel, FK, IK, contacts.
+"""The simulated Baxter (lfdbook.sim.baxter): model from the robosuite wheel, FK, IK, contacts.
 
 Bands come from real runs: mink reaches poses in the table workspace to < 1e-4 m and < 1e-3 rad;
 a reachability scan at 12 cm above the table covered x 0.45-0.85 m in front of the right arm.
@@ -13,7 +13,7 @@ import pytest
 
 mujoco = pytest.importorskip("mujoco")
 
-from lfdbook import baxter  # noqa: E402
+from lfdbook.sim import baxter  # noqa: E402
 
 ABOVE = baxter.TABLE_TOP + 0.15
 

@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lfdbook import baxter
-from lfdbook import baxter_obstacle as bo
-from lfdbook.cnp import Prediction
+from lfdbook.chapters import baxter_obstacle as bo
+from lfdbook.models.cnp import Prediction
+from lfdbook.sim import baxter
 
 RESULTS = Path(__file__).resolve().parents[1] / "results" / "baxter_obstacle.json"
 

@@ -1,5 +1,5 @@
 """Chapter 4d: the pick-and-place scene, the kinematic grasp, the demonstrations, the camera
-features and the switching bookkeeping (lfdbook.baxter_pick_place)."""
+features and the switching bookkeeping (lfdbook.chapters.baxter_pick_place)."""
 
 import importlib.util
 
@@ -11,7 +11,7 @@ if importlib.util.find_spec("robosuite") is None:  # only its asset files are us
     pytest.skip("the robosuite wheel (Baxter's model files) is not installed",
                 allow_module_level=True)
 
-from lfdbook import baxter_pick_place as pp  # noqa: E402
+from lfdbook.chapters import baxter_pick_place as pp  # noqa: E402
 
 
 @pytest.mark.parametrize("scenario", range(4))
@@ -28,7 +28,7 @@ def test_scripted_demo_succeeds(scenario):
 def test_rim_and_stem_grasps_differ_in_orientation():
     g = pp.glass_start()
     rim, stem = pp.grasp_point(g, "rim"), pp.grasp_point(g, "stem")
-    from lfdbook.baxter import quat_angle
+    from lfdbook.sim.baxter import quat_angle
 
     assert quat_angle(rim[3:], stem[3:]) > np.deg2rad(60)
 

@@ -1,12 +1,13 @@
-"""lfdbook.expert_count: effective-expert measures, pruning, data and one small mechanism run."""
+"""lfdbook.chapters.expert_count: effective-expert measures, pruning, data and one small
+mechanism run."""
 
 import numpy as np
 import pytest
 import torch
 
-from lfdbook import cnep_protocol
-from lfdbook import expert_count as ec
-from lfdbook.cnep import CNEP
+from lfdbook.chapters import expert_count as ec
+from lfdbook.evaluation import cnep_protocol
+from lfdbook.models.cnep import CNEP
 
 # -- measures on hand-made gates ------------------------------------------------------------------
 GATE = np.array([[0.60, 0.00, 0.20, 0.20],
@@ -193,8 +194,8 @@ def test_mode_sets_extend_the_table_4_3_protocol():
 
 
 def test_score_matches_the_protocol():
-    from lfdbook import cnep_experiments as cx
-    from lfdbook import protocols
+    from lfdbook.chapters import cnep_benchmarks as cx
+    from lfdbook.evaluation import protocols
 
     torch.manual_seed(0)
     model = CNEP(d_y=1, n_experts=2, encoder_widths=(8,), latent_dim=8, decoder_widths=(8,),

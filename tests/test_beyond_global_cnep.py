@@ -1,4 +1,4 @@
-"""A CNEP as the navigation global planner (notebook 06b, lfdbook.nav.global_cnep)."""
+"""A CNEP as the navigation global planner (notebook 06b, lfdbook.chapters.global_cnep)."""
 
 from __future__ import annotations
 
@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 import torch
 
-from lfdbook.cnep import CNEP, gate_weighted_nll
-from lfdbook.cnp import CNMP
-from lfdbook.nav import global_cnep as gcnep
+from lfdbook.chapters import global_cnep as gcnep
+from lfdbook.models.cnep import CNEP, gate_weighted_nll
+from lfdbook.models.cnp import CNMP
 from lfdbook.nav import global_controller as gc
 from lfdbook.nav.world import Scenario
 
@@ -273,7 +273,7 @@ def test_cnep_trained_blind_plans_the_average_of_two_sides(bimodal):
     and 0.38 for the control (0.2-0.65 in exploratory runs with other scenes and learning
     rates); the bands below sit between the two.
     """
-    from lfdbook.demos import Demonstrations
+    from lfdbook.data.demonstrations import Demonstrations
 
     idx = np.argsort(-gcnep.mode_separation(bimodal.modes))[:2]
     scenes, modes = [bimodal.scenes[i] for i in idx], bimodal.modes[idx]

@@ -1,4 +1,5 @@
-"""A local controller that sees pedestrian velocities (issue 10): lfdbook.nav.local_velocity."""
+"""A local controller that sees pedestrian velocities:
+lfdbook.chapters.local_velocity."""
 
 from __future__ import annotations
 
@@ -7,9 +8,9 @@ import pytest
 import torch
 from scipy import stats
 
-from lfdbook.cnp import FFNN
+from lfdbook.chapters import local_velocity as lv
+from lfdbook.models.cnp import FFNN
 from lfdbook.nav import local_controller as lc
-from lfdbook.nav import local_velocity as lv
 from lfdbook.nav.demonstrations import LocalDataset, NavEpisodes, local_layout
 from lfdbook.nav.sfm import SFMController
 from lfdbook.nav.world import Scenario, SocialNavEnv, rollout

@@ -1,12 +1,12 @@
-"""PE-CNEP on periodic multimodal skills (notebook 06a, lfdbook.beyond_pe_cnep)."""
+"""PE-CNEP on periodic multimodal skills (notebook 06a, lfdbook.chapters.pe_cnep)."""
 
 import numpy as np
 import pytest
 import torch
 
-from lfdbook import beyond_pe_cnep as bp
-from lfdbook.cnp import Prediction
-from lfdbook.pemp import LinearAndPositional, PositionalEncoding
+from lfdbook.chapters import pe_cnep as bp
+from lfdbook.models.cnp import Prediction
+from lfdbook.models.phases import LinearAndPositional, PositionalEncoding
 
 
 def small_set(seed=0, **kw):

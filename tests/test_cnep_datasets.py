@@ -6,10 +6,10 @@ import json
 import numpy as np
 import pytest
 
-from lfdbook import cnep_protocol as cp
-from lfdbook import synthetic
-from lfdbook.experiments import bimodal_setup
-from lfdbook.protocols import ViaPointTest, close_mode_steps
+from lfdbook.chapters.cnp_from_scratch import bimodal_setup
+from lfdbook.data import synthetic
+from lfdbook.evaluation import cnep_protocol as cp
+from lfdbook.evaluation.protocols import ViaPointTest, close_mode_steps
 
 
 def rng(seed=0):

@@ -2,8 +2,8 @@
 bimodal via-point protocol of Table 4.1.
 
 A reduced version of notebook 04b's bimodal column: one seed, 15k instead of 30k iterations,
-CNEP-2 and the matched CNMP trained by :func:`lfdbook.cnep_experiments.run_grid` exactly as the
-notebook trains them (thesis sizes, the author's recipe, positional-encoding phase, best
+CNEP-2 and the matched CNMP trained by :func:`lfdbook.chapters.cnep_benchmarks.run_grid` exactly as
+the notebook trains them (thesis sizes, the author's recipe, positional-encoding phase, best
 validation weights kept), in two one-thread processes (about a minute).
 
 Measured on this 2-core machine (the same jobs at 15k iterations with seeds 0, 1, 2): CNEP MAD
@@ -15,7 +15,7 @@ modes to different experts, loses its accuracy, or loses its advantage over CNMP
 import numpy as np
 import pytest
 
-from lfdbook import cnep_experiments as cx
+from lfdbook.chapters import cnep_benchmarks as cx
 
 N_ITERS = 15000
 SEED = 1

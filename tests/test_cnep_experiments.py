@@ -1,14 +1,15 @@
-"""Bookkeeping of the Chapter 4 experiments (lfdbook.cnep_experiments): models, jobs, tables."""
+"""Bookkeeping of the Chapter 4 experiments (lfdbook.chapters.cnep_benchmarks): models, jobs,
+tables."""
 
 import json
 
 import numpy as np
 import pytest
 
-from lfdbook import cnep_experiments as cx
-from lfdbook import cnep_protocol
-from lfdbook.cnep import CNEP
-from lfdbook.cnp import CNMP
+from lfdbook.chapters import cnep_benchmarks as cx
+from lfdbook.evaluation import cnep_protocol
+from lfdbook.models.cnep import CNEP
+from lfdbook.models.cnp import CNMP
 
 
 @pytest.mark.parametrize("dataset, k", [("bimodal", 2), ("multimodal", 4), ("modes_6", 8),

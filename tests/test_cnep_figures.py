@@ -1,13 +1,14 @@
-"""Fast checks of lfdbook.cnep_figures (notebook 04a): shapes, argument errors, the helpers."""
+"""Fast checks of lfdbook.chapters.cnep_from_scratch (notebook 04a): shapes, argument errors,
+the helpers."""
 
 import numpy as np
 import pytest
 import torch
 
-from lfdbook import cnep_experiments as cx
-from lfdbook import cnep_figures as cf
-from lfdbook import synthetic
-from lfdbook.cnp import CNMP
+from lfdbook.chapters import cnep_benchmarks as cx
+from lfdbook.chapters import cnep_from_scratch as cf
+from lfdbook.data import synthetic
+from lfdbook.models.cnp import CNMP
 
 
 # -- helpers -------------------------------------------------------------------------------------

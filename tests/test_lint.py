@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from lfdbook.harness import REPO_ROOT
+from lfdbook.book.harness import REPO_ROOT
 
 
 def test_ruff_is_clean():

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 import umsgpack
 
-from lfdbook import arm
-from lfdbook.meshcat_scene import (
+from lfdbook.sim import arm
+from lfdbook.sim.meshcat_scene import (
     MeshcatScene,
     _quat_xyzw,
     capsule_mesh,

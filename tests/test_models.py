@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from lfdbook.cnep import (
+from lfdbook.models.cnep import (
     CNEP,
     ExpertMLP,
     LossWeights,
@@ -18,8 +18,9 @@ from lfdbook.cnep import (
     individual_entropy,
     rescaled_weights,
 )
-from lfdbook.cnp import CNMP, FFNN, gaussian_nll, masked_mean, masked_target_mean, mlp
-from lfdbook.pemp import PEMP, PositionalEncoding, step_index_scale
+from lfdbook.models.cnp import CNMP, FFNN, gaussian_nll, masked_mean, masked_target_mean, mlp
+from lfdbook.models.pemp import PEMP
+from lfdbook.models.phases import PositionalEncoding, step_index_scale
 
 
 def _inputs(b=3, n=4, m=5, d_y=2, d_g=0, seed=0):
@@ -239,8 +240,9 @@ def test_predict_with_context():
 
 
 def test_beta_nll_gradients_and_config_round_trip(tmp_path):
-    from lfdbook.cnp import beta_nll
-    from lfdbook.training import build_model, load_model, save_checkpoint
+    from lfdbook.models.cnp import beta_nll
+    from lfdbook.models.registry import build_model
+    from lfdbook.training import load_model, save_checkpoint
 
     y = torch.tensor([0.0, 0.0])
     mean = torch.tensor([1.0, 1.0], requires_grad=True)
@@ -272,7 +274,7 @@ def test_beta_nll_gradients_and_config_round_trip(tmp_path):
 
 def test_no_phase_model_ignores_times_and_round_trips(tmp_path):
     """NoPhase: the CNP sees only gamma (the navigation local controller's form)."""
-    from lfdbook.cnp import NoPhase
+    from lfdbook.models.phases import NoPhase
     from lfdbook.training import load_model, save_checkpoint
 
     torch.manual_seed(0)
@@ -297,7 +299,7 @@ def test_no_phase_model_ignores_times_and_round_trips(tmp_path):
 
 def test_linear_and_positional_phase_and_pe_cnep_round_trip(tmp_path):
     """The Section 6.3 phase [t, PE(t)] inside a CNEP (PE-CNEP) survives a checkpoint."""
-    from lfdbook.pemp import LinearAndPositional
+    from lfdbook.models.phases import LinearAndPositional
     from lfdbook.training import load_model, save_checkpoint
 
     both = LinearAndPositional(dim=6, scale=50.0)

@@ -10,9 +10,7 @@ from movement_primitives.promp import ProMP
 from scipy.spatial.distance import pdist
 from scipy.stats import norm
 
-from lfdbook import protocols, synthetic
-from lfdbook.demos import Demonstrations
-from lfdbook.mp_baselines import (
+from lfdbook.baselines.classical import (
     PROMP_BASIS_COUNTS,
     ProMPBaseline,
     TimeGMR,
@@ -24,6 +22,9 @@ from lfdbook.mp_baselines import (
     select_gmm_components,
     select_promp_basis,
 )
+from lfdbook.data import synthetic
+from lfdbook.data.demonstrations import Demonstrations
+from lfdbook.evaluation import protocols
 
 
 def _one_mode(n=30, n_steps=60, d_y=1, seed=0):

@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from lfdbook.demos import Demonstrations
+from lfdbook.data.demonstrations import Demonstrations
 from lfdbook.nav.demonstrations import (
     NavEpisodes,
     from_global_frame,

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from lfdbook.cnp import CNMP, FFNN
+from lfdbook.models.cnp import CNMP, FFNN
 from lfdbook.nav import global_controller as gc
 from lfdbook.nav import metrics
 from lfdbook.nav.demonstrations import from_global_frame, global_context, to_global_frame

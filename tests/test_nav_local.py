@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from lfdbook.cnp import FFNN
+from lfdbook.models.cnp import FFNN
 from lfdbook.nav import local_controller as lc
 from lfdbook.nav import metrics
 from lfdbook.nav.demonstrations import NavEpisodes, simulate_sfm_demonstrations

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 from scipy import stats
 
+from lfdbook.evaluation.stats import two_proportion_z_test, welch_t_test
 from lfdbook.nav import metrics as M
-from lfdbook.nav.stats import two_proportion_z_test, welch_t_test
 
 
 def line_x(xs, y=0.0):

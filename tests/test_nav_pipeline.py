@@ -6,7 +6,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from lfdbook.nav import pipeline_experiments as px
+from lfdbook.chapters import pipeline as px
 from lfdbook.nav.pipeline import NavigationPipeline, via_points
 from lfdbook.nav.sfm import SFMController
 from lfdbook.nav.world import Scenario, SocialNavEnv, rollout

@@ -17,9 +17,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from lfdbook.chapters import pipeline as px
 from lfdbook.nav import failure, scenarios
 from lfdbook.nav import local_controller as lc
-from lfdbook.nav import pipeline_experiments as px
 from lfdbook.nav.learning import sfm_demonstrations
 from lfdbook.nav.pipeline import NavigationPipeline
 from lfdbook.nav.sfm import SFMController

@@ -5,7 +5,7 @@ import json
 import nbformat
 import pytest
 
-from lfdbook import harness
+from lfdbook.book import harness
 
 NOTEBOOKS = harness.discover_notebooks()
 

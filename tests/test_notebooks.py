@@ -9,7 +9,7 @@ import os
 
 import pytest
 
-from lfdbook import harness
+from lfdbook.book import harness
 from lfdbook.profiles import get_profile
 
 from .conftest import NOTEBOOK_TIMES

@@ -20,7 +20,7 @@ then has fewer columns in the range of the demonstrated rhythms.
 import numpy as np
 import pytest
 
-from lfdbook import pemp_experiments as px
+from lfdbook.chapters import pemp_from_scratch as px
 
 SETUP = {"n_demos": 100, "n_steps": 1200, "n_tests": 300}
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from lfdbook import pemp_experiments as px
+from lfdbook.chapters import pemp_from_scratch as px
 from lfdbook.results import ResultRow
 
 

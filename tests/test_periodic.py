@@ -6,21 +6,21 @@ import numpy as np
 import pytest
 from movement_primitives.promp import ProMP
 
-from lfdbook.demos import Demonstrations
-from lfdbook.periodic import (
+from lfdbook.baselines.promp import (
+    DEFAULT_COUNTS,
+    ContextualProMP,
+    oracle_best_on,
+    rbf_basis,
+    select_basis_count,
+)
+from lfdbook.data.demonstrations import Demonstrations
+from lfdbook.data.periodic import (
     PeriodicTests,
     complex_cycle,
     complex_periodic_set,
     periodic_tests,
     score_periodic_tests,
     simple_periodic_set,
-)
-from lfdbook.promp_baseline import (
-    DEFAULT_COUNTS,
-    ContextualProMP,
-    oracle_best_on,
-    rbf_basis,
-    select_basis_count,
 )
 
 

@@ -3,10 +3,11 @@
 import numpy as np
 import pytest
 
-from lfdbook import protocols, synthetic, toy_data
-from lfdbook.cnp import Prediction
-from lfdbook.demos import Demonstrations
-from lfdbook.experiments import bimodal_setup, make_bimodal_model
+from lfdbook.chapters.cnp_from_scratch import bimodal_setup, make_bimodal_model
+from lfdbook.data import synthetic, toy_data
+from lfdbook.data.demonstrations import Demonstrations
+from lfdbook.evaluation import protocols
+from lfdbook.models.cnp import Prediction
 
 
 def test_bimodal_set_follows_its_formula():

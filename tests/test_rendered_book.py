@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lfdbook import harness
+from lfdbook.book import harness
 
 SCREENSHOTS = harness.BUILD_DIR / "screenshots"
 

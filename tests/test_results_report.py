@@ -2,9 +2,9 @@ import json
 
 import pytest
 
-from lfdbook import report
+from lfdbook.book import report
+from lfdbook.book.targets import TARGETS, Target
 from lfdbook.results import SCHEMA, ExperimentResult, ResultRow
-from lfdbook.targets import TARGETS, Target
 
 
 def _result(**kw):
@@ -108,7 +108,7 @@ def test_targets_carry_the_thesis_numbers():
 
 
 def test_committed_results_are_valid():
-    from lfdbook.harness import RESULTS_DIR
+    from lfdbook.book.harness import RESULTS_DIR
 
     report.load_results(RESULTS_DIR)  # raises on any malformed file
 

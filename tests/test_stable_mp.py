@@ -1,12 +1,13 @@
-"""Stable MP baseline (lfdbook.stable_mp) on tiny sets: shapes, stability, skills, bad input."""
+"""Stable MP baseline (lfdbook.baselines.stable_mp) on tiny sets: shapes, stability, skills,
+bad input."""
 
 import numpy as np
 import pytest
 import torch
 
-from lfdbook import protocols
-from lfdbook.demos import Demonstrations
-from lfdbook.stable_mp import StableMP
+from lfdbook.baselines.stable_mp import StableMP
+from lfdbook.data.demonstrations import Demonstrations
+from lfdbook.evaluation import protocols
 
 TINY = dict(width=32, latent_dim=16, window=5, batch_size=32, lr=3e-3)
 T = np.linspace(0.0, 1.0, 50)

@@ -1,11 +1,12 @@
-"""lfdbook.nav.stats: the exact McNemar test and the Wilson interval on hand-computed cases."""
+"""lfdbook.evaluation.stats: the exact McNemar test and the Wilson interval on hand-computed
+cases."""
 
 import math
 
 import numpy as np
 import pytest
 
-from lfdbook.nav.stats import mcnemar_exact, wilson_interval
+from lfdbook.evaluation.stats import mcnemar_exact, wilson_interval
 
 
 def test_wilson_interval_matches_hand_values():

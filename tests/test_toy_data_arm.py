@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from lfdbook import arm, toy_data
+from lfdbook.data import toy_data
+from lfdbook.sim import arm
 
 
 def test_lift_demonstrations_shapes_range_and_seed():

@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 import torch
 
-from lfdbook import pid, synthetic
-from lfdbook.cnep import CNEP
-from lfdbook.cnp import CNMP
-from lfdbook.demos import Demonstrations, Normaliser
-from lfdbook.pemp import PEMP
+from lfdbook.control import pid
+from lfdbook.data import synthetic
+from lfdbook.data.demonstrations import Demonstrations, Normaliser
+from lfdbook.models.cnep import CNEP
+from lfdbook.models.cnp import CNMP
+from lfdbook.models.pemp import PEMP
 from lfdbook.seeding import seed_everything
 from lfdbook.training import ContextTargetSampler, fit, load_model, save_checkpoint
 

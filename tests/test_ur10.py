@@ -1,4 +1,5 @@
-"""The simulated UR10 bottle opener (lfdbook.ur10) and its experiments (lfdbook.ur10_experiments).
+"""The simulated UR10 bottle opener (lfdbook.sim.ur10) and its experiments
+(lfdbook.chapters.ur10_bottle).
 
 Bands come from real runs (seed noted where it matters): a demonstration turns the cap through
 99.6 % of the commanded twist angle (c = 3..6), tracking error on wrist 3 stays below 0.02 rad,
@@ -12,8 +13,8 @@ import pytest
 
 mujoco = pytest.importorskip("mujoco")
 
-from lfdbook import ur10  # noqa: E402
-from lfdbook import ur10_experiments as ux  # noqa: E402
+from lfdbook.chapters import ur10_bottle as ux  # noqa: E402
+from lfdbook.sim import ur10  # noqa: E402
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,7 @@ random pedestrians (Appendix A.2).  This module
 1. records such a set in :class:`lfdbook.nav.world.SocialNavEnv` with the robot's hand-crafted
    SFM controller (:func:`simulate_sfm_demonstrations`), keeping successful runs only;
 2. turns recorded episodes into the **global** dataset, time -> robot position given the scene
-   configuration (:func:`global_dataset`, a :class:`lfdbook.demos.Demonstrations`);
+   configuration (:func:`global_dataset`, a :class:`lfdbook.data.demonstrations.Demonstrations`);
 3. turns them into the **local** dataset, (relative goal, relative pedestrians) -> velocity
    (:func:`local_dataset`, a :class:`LocalDataset`, with :meth:`LocalDataset.to_demonstrations`
    for the CNP).
@@ -35,8 +35,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from lfdbook._validation import as_array, check_positive_float, check_positive_int
-from lfdbook.demos import Demonstrations
+from lfdbook.data.demonstrations import Demonstrations
 from lfdbook.nav.sfm import ROBOT_SFM, SFMController, SFMParams
 from lfdbook.nav.world import (
     OBS_PED_FIELDS,
@@ -49,6 +48,7 @@ from lfdbook.nav.world import (
     split_observation,
 )
 from lfdbook.seeding import check_seed
+from lfdbook.validation import as_array, check_positive_float, check_positive_int
 
 __all__ = [
     "DEMO_SCENARIO_CONFIG",
@@ -580,7 +580,7 @@ def global_dataset(episodes, n_steps: int = 100, *, k_peds: int = 5, frame: str 
 
     Returns
     -------
-    lfdbook.demos.Demonstrations
+    lfdbook.data.demonstrations.Demonstrations
         ``Y`` (n, n_steps, 2): robot positions in ``frame`` (default: metres from the start,
         world axes, so ``Y[:, 0] == 0``); ``t = linspace(0, 1, n_steps)``; ``context``
         (n, d_gamma) per demonstration, laid out as :func:`global_context_layout`.
@@ -680,7 +680,7 @@ class LocalDataset:
                 "peds": peds.reshape(len(self), self.k_peds, -1)}
 
     def to_demonstrations(self, n_steps: int = 50) -> Demonstrations:
-        """The local set in the form :mod:`lfdbook.cnp` trains on.
+        """The local set in the form :mod:`lfdbook.models.cnp` trains on.
 
         One demonstration per trajectory: ``n_steps`` of its samples at evenly spaced normalised
         times (each the nearest recorded step; no interpolation, so masks stay 0/1, and a

@@ -79,7 +79,6 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from lfdbook._validation import check_positive_float, check_positive_int, numeric_array
 from lfdbook.nav.local_controller import (
     D_X,
     SENSOR_RANGE,  # re-exported: the detectors watch the local controller's rows
@@ -90,6 +89,7 @@ from lfdbook.nav.local_controller import (
 from lfdbook.nav.metrics import DEFAULT_PED_RADIUS, DEFAULT_ROBOT_RADIUS, THESIS_ZONES
 from lfdbook.profiles import by_profile, get_profile
 from lfdbook.seeding import check_seed
+from lfdbook.validation import check_positive_float, check_positive_int, numeric_array
 
 __all__ = [
     "COLLISION_DISTANCE",

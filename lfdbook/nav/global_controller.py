@@ -55,14 +55,15 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from lfdbook._validation import as_array, check_positive_float, check_positive_int
-from lfdbook.cnp import CNMP, FFNN
-from lfdbook.demos import Demonstrations
-from lfdbook.nav import metrics, stats
+from lfdbook.data.demonstrations import Demonstrations
+from lfdbook.evaluation import stats
+from lfdbook.models.cnp import CNMP, FFNN
+from lfdbook.nav import metrics
 from lfdbook.nav.demonstrations import GLOBAL_FRAMES, global_context, global_dataset
 from lfdbook.nav.learning import cached_model, sfm_demonstrations
 from lfdbook.nav.scenarios import NOMINAL_ROBOT_SPEED
 from lfdbook.seeding import check_seed, seed_everything
+from lfdbook.validation import as_array, check_positive_float, check_positive_int
 
 __all__ = [
     "FRAME",
@@ -185,7 +186,7 @@ def train_cnp_variant(demos: Demonstrations, *, endpoints: bool, mse: bool, n_it
     a hard stretch of a path by a larger spread instead of a better mean).  Same network,
     Adam 1e-3 with the cosine decay of :func:`train_cnp`, ``m`` targets per sample, seeded.
     """
-    from lfdbook.cnp import Batch
+    from lfdbook.models.cnp import Batch
 
     if not isinstance(demos, Demonstrations) or demos.context is None:
         raise TypeError("demos must be a Demonstrations with a context (global_training_set)")
@@ -324,8 +325,9 @@ class GlobalPlanner:
     Parameters
     ----------
     model
-        A trained :class:`lfdbook.cnp.CNMP` (``kind="cnp"``) or :class:`lfdbook.cnp.FFNN`
-        (``kind="ffnn"``) on a :func:`global_training_set` of the same ``frame`` and ``k_peds``.
+        A trained :class:`lfdbook.models.cnp.CNMP` (``kind="cnp"``) or
+        :class:`lfdbook.models.cnp.FFNN` (``kind="ffnn"``) on a :func:`global_training_set` of the
+        same ``frame`` and ``k_peds``.
     kind
         ``"cnp"`` or ``"ffnn"``.
     frame, k_peds, n_steps

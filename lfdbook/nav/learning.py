@@ -26,15 +26,16 @@ from pathlib import Path
 import numpy as np
 from torch import nn
 
-from lfdbook._validation import check_positive_int
+from lfdbook import paths
 from lfdbook.nav.demonstrations import NavEpisodes, simulate_sfm_demonstrations
 from lfdbook.nav.scand import scand_like_set
+from lfdbook.validation import check_positive_int
 
 __all__ = ["CACHE_DIR", "cache_path", "cached_model", "scand_like", "sfm_demonstrations",
            "spec_key"]
 
 #: Where recorded sets and trained models are kept between notebook runs.
-CACHE_DIR = Path(__file__).resolve().parents[2] / "build" / "cache" / "nav"
+CACHE_DIR = paths.CACHE_DIR / "nav"
 
 #: Bump when a change to the simulator or the trainers makes old cache entries wrong.
 CACHE_VERSION = 1

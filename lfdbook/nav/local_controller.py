@@ -36,13 +36,13 @@ The input row (fixed: the failure-prediction detectors rely on it)
       from continuous driving and keep all their rows.
 
 The model
-    :class:`lfdbook.cnp.CNMP` with :class:`~lfdbook.cnp.NoPhase` and ``d_gamma = 5``: an
-    observation is ``[X, v]`` and a query is ``X`` (the book's CNMP carries the thesis' X and
+    :class:`lfdbook.models.cnp.CNMP` with :class:`~lfdbook.models.cnp.NoPhase` and ``d_gamma = 5``:
+    an observation is ``[X, v]`` and a query is ``X`` (the book's CNMP carries the thesis' X and
     gamma(X) together in gamma; see :meth:`lfdbook.nav.demonstrations.LocalDataset.
     to_demonstrations`).  ``n_max = 20`` as Table B.3; the network is smaller (128-unit layers
-    instead of Table B.3's 256-384-512 / 512-384-256, :data:`THESIS_RECIPE`) and Adam runs at
-    1e-3 with a cosine decay instead of 1e-4, so that a CPU budget of a few thousand iterations
-    suffices (:data:`RECIPES`).
+    instead of Table B.3's 256-384-512 / 512-384-256, :data:`THESIS_RECIPE`) and Adam runs at 1e-3
+    with a cosine decay instead of 1e-4, so that a CPU budget of a few thousand iterations suffices
+    (:data:`RECIPES`).
 
 Conditioning at control time, and why the training blocks are pooled
     The author's code conditioned the CNP on one observation "at the goal with zero velocity"
@@ -69,7 +69,6 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from lfdbook._validation import as_array, check_positive_float, check_positive_int
 from lfdbook.nav import metrics
 from lfdbook.nav.demonstrations import (
     LocalDataset,
@@ -81,6 +80,7 @@ from lfdbook.nav.world import DEFAULT_NUM_PEDS_OBSERVED, Episode, SocialNavEnv, 
 from lfdbook.profiles import by_profile, get_profile
 from lfdbook.results import ResultRow
 from lfdbook.seeding import check_seed
+from lfdbook.validation import as_array, check_positive_float, check_positive_int
 
 __all__ = [
     "D_X",
@@ -285,7 +285,8 @@ RECIPES = {"smoke": LocalRecipe(n_iters=300, encoder_widths=(64, 64), latent_dim
 
 def build_local_cnp(recipe: LocalRecipe):
     """An untrained local CNP (``CNMP(d_y=2, d_gamma=5, phase=NoPhase())``)."""
-    from lfdbook.cnp import CNMP, NoPhase
+    from lfdbook.models.cnp import CNMP
+    from lfdbook.models.phases import NoPhase
 
     return CNMP(d_y=2, d_gamma=D_X, encoder_widths=recipe.encoder_widths,
                 latent_dim=recipe.latent_dim, decoder_widths=recipe.decoder_widths,
@@ -395,7 +396,7 @@ class LocalCNPController:
     the latent folded into the bias).
 
     A subclass with another input row sets :attr:`row_width` and :attr:`default_condition`
-    and overrides :meth:`features` (e.g. :class:`lfdbook.nav.local_velocity.
+    and overrides :meth:`features` (e.g. :class:`lfdbook.chapters.local_velocity.
     VelocityCNPController`).
     """
 
@@ -407,7 +408,8 @@ class LocalCNPController:
     def __init__(self, model, *, max_speed: float = 1.0, sensor_range: float = SENSOR_RANGE,
                  num_peds_observed: int = DEFAULT_NUM_PEDS_OBSERVED, condition=None,
                  name: str = "CNP"):
-        from lfdbook.cnp import CNMP, NoPhase
+        from lfdbook.models.cnp import CNMP
+        from lfdbook.models.phases import NoPhase
 
         if not isinstance(model, CNMP) or not isinstance(model.phase, NoPhase):
             raise TypeError(f"model must be a CNMP with NoPhase (the local CNP), got "
@@ -493,7 +495,7 @@ class LocalCNPController:
         return out[0, :2].numpy().astype(np.float64)
 
     def conditioning(self) -> dict[str, np.ndarray]:
-        """The conditioning observations as :meth:`lfdbook.cnp.CNMP.predict` takes them.
+        """The conditioning observations as :meth:`lfdbook.models.cnp.CNMP.predict` takes them.
 
         ``{"obs_t": (N,) zeros (NoPhase ignores time), "obs_y": (N, 2) velocities,
         "obs_context": (N, 5) rows}``; ``model.predict(c["obs_t"], c["obs_y"], np.zeros(M),

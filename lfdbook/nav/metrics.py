@@ -34,7 +34,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from lfdbook._validation import as_array, check_positive_float
+from lfdbook.validation import as_array, check_positive_float
 
 __all__ = [
     "HALL_ZONES",

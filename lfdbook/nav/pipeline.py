@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from lfdbook._validation import check_positive_float, check_positive_int
+from lfdbook.validation import check_positive_float, check_positive_int
 
 __all__ = ["NavigationPipeline", "PipelineLog", "via_points"]
 

@@ -31,7 +31,7 @@ import math
 
 import numpy as np
 
-from lfdbook._validation import as_array, check_positive_float, check_positive_int
+from lfdbook.validation import as_array, check_positive_float, check_positive_int
 
 __all__ = [
     "AStarElasticBandsController",

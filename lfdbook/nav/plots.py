@@ -43,9 +43,9 @@ from matplotlib.colors import Normalize, to_rgba
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch, Rectangle
 
-from lfdbook._validation import check_positive_float
 from lfdbook.nav.metrics import THESIS_ZONES, check_zones, nearest_pedestrian_distance
 from lfdbook.nav.world import Episode
+from lfdbook.validation import check_positive_float
 
 __all__ = [
     "METHOD_COLOURS",

@@ -60,10 +60,10 @@ from pathlib import Path
 import numpy as np
 from scipy.interpolate import make_interp_spline, make_smoothing_spline
 
-from lfdbook._validation import as_array, check_positive_float, check_positive_int
 from lfdbook.nav.demonstrations import NavEpisodes
 from lfdbook.nav.metrics import nearest_pedestrian_distance
 from lfdbook.seeding import check_seed
+from lfdbook.validation import as_array, check_positive_float, check_positive_int
 
 __all__ = [
     "CSV_COLUMNS",

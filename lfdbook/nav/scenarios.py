@@ -55,10 +55,11 @@ from pathlib import Path
 
 import numpy as np
 
-from lfdbook._validation import check_positive_float, check_positive_int
+from lfdbook import paths
 from lfdbook.nav.sfm import ROBOT_SFM
 from lfdbook.nav.world import Scenario, ScenarioConfig, random_scenario
 from lfdbook.seeding import check_seed
+from lfdbook.validation import check_positive_float, check_positive_int
 
 __all__ = [
     "CORRIDOR_BOUNDS",
@@ -519,7 +520,7 @@ def regenerate_suite(suite: Suite) -> Suite:
 
 
 #: Where the book keeps its saved suites (``data/nav`` of the repository).
-DATA_DIR = Path(__file__).resolve().parents[2] / "data" / "nav"
+DATA_DIR = paths.DATA_DIR / "nav"
 
 
 def book_suite(name: str) -> Suite:

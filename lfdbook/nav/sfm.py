@@ -39,8 +39,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from lfdbook._validation import as_array, check_positive_float
 from lfdbook.nav.metrics import DEFAULT_PED_RADIUS, DEFAULT_ROBOT_RADIUS
+from lfdbook.validation import as_array, check_positive_float
 
 __all__ = [
     "PEDESTRIAN_SFM",

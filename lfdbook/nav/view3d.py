@@ -1,8 +1,8 @@
 """An animated 3-D replay of a navigation episode: one offline meshcat page (thesis Section 3).
 
 :func:`episode_scene` turns a recorded :class:`~lfdbook.nav.world.Episode` into a
-:class:`~lfdbook.meshcat_scene.MeshcatScene`, the serverless exporter the book uses for its MuJoCo
-scenes: the page carries meshcat's viewer script and the packed scene, fetches nothing, and
+:class:`~lfdbook.sim.meshcat_scene.MeshcatScene`, the serverless exporter the book uses for its
+MuJoCo scenes: the page carries meshcat's viewer script and the packed scene, fetches nothing, and
 shows inline in a notebook (``scene`` as the last expression of a cell, or ``scene.iframe()``).
 
 Scene layout (meshcat paths under ``/meshcat``)
@@ -35,8 +35,8 @@ import numbers
 
 import numpy as np
 
-from lfdbook.meshcat_scene import MeshcatScene, capsule_mesh
 from lfdbook.nav.world import Episode
+from lfdbook.sim.meshcat_scene import MeshcatScene, capsule_mesh
 
 __all__ = [
     "DEFAULT_MAX_FRAMES",

@@ -39,7 +39,6 @@ from dataclasses import dataclass, field, fields
 import gymnasium as gym
 import numpy as np
 
-from lfdbook._validation import as_array, check_positive_float, check_positive_int
 from lfdbook.nav.metrics import DEFAULT_GOAL_RADIUS, DEFAULT_PED_RADIUS, DEFAULT_ROBOT_RADIUS
 from lfdbook.nav.sfm import (
     _SELF_PAD,
@@ -53,6 +52,7 @@ from lfdbook.nav.sfm import (
     check_walls,
     pair_fallback,
 )
+from lfdbook.validation import as_array, check_positive_float, check_positive_int
 
 __all__ = [
     "DEFAULT_NUM_PEDS_OBSERVED",

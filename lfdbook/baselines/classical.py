@@ -1,0 +1,604 @@
+"""The classical movement-primitive baselines of thesis Table 4.1 (Section 4.4.3).
+
+Section 4.4.3 conditions every model on two via points (one where the modes come close, one at
+the end) and scores the generated trajectory against the nearest training demonstration
+(:func:`lfdbook.evaluation.protocols.evaluate_via_point_tests`).  The three models here all have
+``fit(demos) -> self`` and ``predict(obs_t, obs_y, query_t) -> (len(query_t), d_y)``, the mean
+trajectory given the observed points, so they plug into that protocol.  None of them uses a
+demonstration's context or labels.
+
+ProMP (:class:`ProMPBaseline`)
+    Each demonstration ``y_n(t)`` is fitted by the weights of movement_primitives' ProMP basis
+    ``Phi`` (normalised radial basis functions, :func:`lfdbook.baselines.promp.rbf_basis`):
+    ``w_n = (Phi^T Phi + lambda I)^+ Phi^T y_n`` per output dimension, exactly what
+    ``ProMP.weights`` computes, done for all demonstrations in one product.  The weights get the
+    maximum-likelihood Gaussian ``N(mu_w, Sigma_w)`` (sample mean and covariance, plus
+    ``reg_covar * I``).  Observing ``y_j`` at ``t_j`` with noise variance ``obs_var`` is a
+    linear-Gaussian observation ``y = H w + eps`` with ``H`` the basis rows at the observed
+    times, so conditioning on *all* observed points at once is (Paraschos et al. 2013, Eqs. 5-6)
+
+    ``mu' = mu + Sigma H^T (H Sigma H^T + R)^(-1) (y - H mu)``,
+    ``Sigma' = Sigma - Sigma H^T (H Sigma H^T + R)^(-1) H Sigma``
+
+    (:func:`condition_weight_gaussian`), which equals a chain of ``ProMP.condition_position``
+    calls (:meth:`ProMPBaseline.conditioned_promp`, the reference the tests compare with).  The
+    prediction is ``Phi(query_t) mu'``.
+
+Trajectory GMM (:class:`TrajectoryGMM`)
+    The thesis author's GMM-GMR: a ``gmr.GMM`` over whole trajectories, each demonstration
+    flattened to a ``T d_y`` vector ``x_n``, conditioned on the entries at the observed times.
+    With about a hundred demonstrations and ``T d_y = 200`` entries, a full covariance per
+    component is singular (its rank is at most the component's demonstration count minus one), so
+    EM on the raw vectors is ill-posed.  Instead the vectors are reduced by PCA,
+    ``x = m + V z + eps``, keeping the ``q`` leading directions that explain ``explained_variance``
+    of the variance, and the GMM is fitted by EM to the scores ``z`` (``q`` small: the directions
+    the demonstrations actually vary in).  ``eps`` is isotropic with the variance the PCA
+    discards (probabilistic PCA's estimate, floored at ``min_noise_var``).  For a query, the
+    observed entries are ``y_obs = m_S + L z + eps`` with ``L = B V`` (``B`` interpolates the
+    training time grid at ``obs_t``; on-grid times pick rows), so each component defines a joint
+    Gaussian over ``[z, y_obs]``; ``gmr.GMM.condition`` on ``y_obs`` reweights the components by
+    how well they explain the observations and conditions each one.  The prediction is
+    ``m + V E[z | y_obs]`` on the training grid, linearly interpolated to ``query_t``.  Working in
+    ``[z, y_obs]`` instead of the lifted ``T d_y``-dimensional mixture gives the same mean at the
+    unobserved entries at a cost that does not grow with ``T``.
+
+Time-input GMR (:class:`TimeGMR`)
+    Classic GMR: a ``gmr.GMM`` over the points ``(t, y)`` of all demonstrations, and the
+    regression ``E[y | t] = sum_k h_k(t) (mu_y,k + Sigma_yt,k / sigma_tt,k (t - mu_t,k))`` with
+    ``h_k(t) = P(k | t)``.  Such a model is a density over *points*, not trajectories, so it has
+    no native way to condition on via points.  The conditioning used here updates the component
+    priors with each observation's evidence, applied to a component in proportion to how much
+    that component is responsible for the observation's time (a weighted likelihood):
+
+    ``log pi'_k = log pi_k + sum_j h_k(t_j) [log p(y_j | t_j, k) - log p(y_j | t_j)]``.
+
+    For a component that covers ``t_j`` alone (``h_k(t_j) = 1``) the factor is Bayes' ratio
+    ``P(k | t_j, y_j) / P(k | t_j)``; for a component far from ``t_j`` (``h_k(t_j) -> 0``) it
+    tends to one, so the observation leaves it alone.  See :class:`TimeGMR` for why this still
+    averages modes.
+
+:func:`select_promp_basis` and :func:`select_gmm_components` choose the basis count and the
+component count on validation via-point tests (demonstrations held out of training), never on
+the test set.
+
+On the bimodal set of :mod:`lfdbook.data.synthetic` (128 training demos, 50 tests) the
+validation-chosen models score a mean MAD of 0.014 (ProMP, 30 weights), 9e-6 (trajectory GMM, 2
+components) and 0.47 (time GMR, 16 components), against Table 4.1's 0.312 (ProMP) and 0.096
+(GMM-GMR).  The set is two sinusoids plus one constant offset per demonstration, a
+two-parameter family that even a single Gaussian spans, and the two via points (the end one
+separates the modes by 1) pin both parameters: conditioned properly, the linear-Gaussian models
+do not average the modes there.  An unconditioned ProMP does (its mean scores 0.52, the
+distance from the average of the modes).
+"""
+
+from __future__ import annotations
+
+import numbers
+from typing import NamedTuple
+
+import numpy as np
+from gmr import GMM
+from gmr.gmm import kmeansplusplus_initialization
+from movement_primitives.promp import ProMP
+from scipy.special import logsumexp
+
+from lfdbook.baselines.promp import (
+    _check_count,
+    _check_counts,
+    check_obs_var,
+    condition_weight_gaussian,
+    rbf_basis,
+)
+from lfdbook.data.demonstrations import Demonstrations
+from lfdbook.evaluation.protocols import ViaPointTest, evaluate_via_point_tests
+from lfdbook.validation import as_array, check_positive_float, check_positive_int
+
+#: Candidate basis counts per dimension for :func:`select_promp_basis`: the thesis author's range
+#: (8 to 30) in roughly geometric steps, dense where smooth few-cycle trajectories need it.
+PROMP_BASIS_COUNTS = (8, 10, 12, 15, 20, 25, 30)
+
+#: Candidate component counts of :class:`TrajectoryGMM`: from one Gaussian (a ProMP-like model
+#: in trajectory space) to 12, for sets of about a hundred demonstrations and a few modes.  The
+#: author's range was 6 to 20; beyond 12 components fewer than ten demonstrations feed each
+#: covariance.
+TRAJECTORY_GMM_COUNTS = (1, 2, 3, 4, 6, 8, 12)
+
+#: Candidate component counts of :class:`TimeGMR`: a GMM over (t, y) points needs several
+#: components per mode to follow a sinusoid, so the range starts higher.
+TIME_GMR_COUNTS = (4, 6, 8, 12, 16, 20)
+
+_INIT_PARAMS = ("kmeans++", "random")
+
+
+# -- shared pieces ----------------------------------------------------------------------------
+
+def interpolation_matrix(grid, t) -> np.ndarray:
+    """Rows that linearly interpolate values on the increasing ``grid`` at times ``t``.
+
+    Times outside the grid take the nearest end value (as ``numpy.interp``).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(len(t), len(grid))``; each row has at most two non-zero weights summing to one.
+    """
+    grid = np.asarray(grid, float)
+    t = np.asarray(t, float).reshape(-1)
+    left = np.clip(np.searchsorted(grid, t, side="right") - 1, 0, len(grid) - 2)
+    frac = np.clip((t - grid[left]) / (grid[left + 1] - grid[left]), 0.0, 1.0)
+    rows = np.arange(len(t))
+    out = np.zeros((len(t), len(grid)))
+    out[rows, left] = 1.0 - frac
+    out[rows, left + 1] += frac
+    return out
+
+
+def mean_pairwise_distance(x) -> np.ndarray:
+    """Mean absolute difference over all pairs of rows, per column, in O(N log N).
+
+    gmr's k-means++ start sets each component's variances to the square of this value divided
+    by the number of components (``gmr.gmm.covariance_initialization``), but computes it with
+    ``pdist`` over all ``N^2 / 2`` pairs, minutes for the ``n_demos * n_steps`` points of
+    :class:`TimeGMR`.  For sorted values ``x_(1) <= ... <= x_(N)`` the pairwise sum is
+    ``sum_i (2 i - N - 1) x_(i)``.
+    """
+    x = np.sort(np.asarray(x, float), axis=0)
+    n = len(x)
+    coef = 2.0 * np.arange(1, n + 1) - n - 1
+    return coef @ x / (n * (n - 1) / 2)
+
+
+def fit_gmm(points: np.ndarray, n_components: int, *, random_state: int, init_params: str,
+            reg_covar: float) -> GMM:
+    """EM of a ``gmr.GMM`` on ``points``, then ``reg_covar * I`` on every covariance.
+
+    ``init_params="kmeans++"`` is gmr's k-means++ start (same means, same covariances) with the
+    covariance scale from :func:`mean_pairwise_distance`; ``"random"`` is gmr's own.
+    """
+    gmm = GMM(n_components, random_state=random_state)
+    if init_params == "kmeans++":
+        gmm.means = kmeansplusplus_initialization(points, n_components, gmm.random_state)
+        scale = (mean_pairwise_distance(points) / n_components) ** 2
+        gmm.covariances = np.tile(np.diag(scale), (n_components, 1, 1))
+    # A component that collapses onto too few points has a singular covariance; gmr then
+    # squares huge Mahalanobis terms, which overflow to a zero density (what is meant).
+    with np.errstate(over="ignore", under="ignore"):
+        gmm.from_samples(points, init_params=init_params)
+    gmm.covariances = gmm.covariances + reg_covar * np.eye(points.shape[1])
+    if not all(np.all(np.isfinite(a)) for a in (gmm.priors, gmm.means, gmm.covariances)):
+        raise RuntimeError(f"EM of the {n_components}-component GMM diverged (non-finite "
+                           "parameters): use fewer components or a larger reg_covar")
+    return gmm
+
+
+def _check_demos(demos) -> Demonstrations:
+    if not isinstance(demos, Demonstrations):
+        raise TypeError(f"demos must be a Demonstrations, got {type(demos).__name__}")
+    return demos
+
+
+def _check_seed(name: str, value) -> int:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"{name} must be an integer, got {value!r}")
+    if value < 0:
+        raise ValueError(f"{name} must be >= 0, got {value}")
+    return int(value)
+
+
+def _check_fraction(name: str, value) -> float:
+    value = check_positive_float(name, value)
+    if value > 1:
+        raise ValueError(f"{name} must lie in (0, 1], got {value}")
+    return value
+
+
+def _check_init(value) -> str:
+    if value not in _INIT_PARAMS:
+        raise ValueError(f"init_params must be 'kmeans++' or 'random', got {value!r}")
+    return value
+
+
+def _check_times(name: str, t: np.ndarray) -> np.ndarray:
+    if t.size and (t.min() < 0 or t.max() > 1):
+        raise ValueError(f"{name} must lie in [0, 1] (normalised time), got values in "
+                         f"[{t.min():.4g}, {t.max():.4g}]")
+    return t
+
+
+class _ViaPointModel:
+    """Argument checks shared by the baselines (fitted state lives in ``d_y_``)."""
+
+    d_y_: int | None = None
+
+    def _check_fitted(self):
+        if self.d_y_ is None:
+            raise RuntimeError(f"call {type(self).__name__}.fit(demos) before predicting")
+
+    def _check_obs(self, obs_t, obs_y) -> tuple[np.ndarray, np.ndarray]:
+        obs_t = _check_times("obs_t", as_array("obs_t", obs_t, ndim=1, allow_empty=True))
+        y = as_array("obs_y", obs_y, ndim=(1, 2), allow_empty=True)
+        if y.ndim == 1 and self.d_y_ == 1:
+            y = y[:, None]
+        if y.shape != (len(obs_t), self.d_y_):
+            raise ValueError(f"obs_y must have shape ({len(obs_t)}, {self.d_y_}) to match obs_t, "
+                             f"got {y.shape}")
+        return obs_t, y
+
+    def _check_query(self, query_t) -> np.ndarray:
+        return _check_times("query_t", as_array("query_t", query_t, ndim=1))
+
+
+# -- ProMP ------------------------------------------------------------------------------------
+
+class ProMPBaseline(_ViaPointModel):
+    """ProMP: one Gaussian over per-demonstration weights, conditioned on every observed point.
+
+    See the module docstring for the formulas (thesis Section 4.4.3, Table 4.1 "ProMP").
+
+    Parameters
+    ----------
+    n_weights_per_dim
+        Basis functions per output dimension (``K``).
+    obs_var
+        Observation noise variance of the conditioning: ``"residual"`` (default: the mean squared
+        residual of the per-demonstration weight fits per output dimension, floored at 1e-6, so
+        the mean is not forced through detail the basis cannot follow) or a positive number.
+    reg_covar
+        Added to the diagonal of the weight covariance.
+    weights_ridge
+        The ``lmbda`` of ``ProMP.weights``.
+
+    Notes
+    -----
+    Times are used as given (as ``ProMP.condition_position`` with ``t_max = 1``); for
+    demonstrations whose times end at 1, the weights are ``ProMP.weights``'.
+    """
+
+    def __init__(self, n_weights_per_dim: int = 15, *, obs_var: float | str = "residual",
+                 reg_covar: float = 1e-8, weights_ridge: float = 1e-12):
+        self.n_weights_per_dim = _check_count("n_weights_per_dim", n_weights_per_dim)
+        self.obs_var = check_obs_var(obs_var)
+        self.reg_covar = check_positive_float("reg_covar", reg_covar, allow_zero=True)
+        self.weights_ridge = check_positive_float("weights_ridge", weights_ridge,
+                                                  allow_zero=True)
+
+    def fit(self, demos: Demonstrations) -> ProMPBaseline:
+        """Fit the weights of every demonstration and their Gaussian."""
+        demos = _check_demos(demos)
+        k, d_y = self.n_weights_per_dim, demos.d_y
+        phi = rbf_basis(k, demos.t)                                           # (T, K)
+        projection = np.linalg.pinv(phi.T @ phi + self.weights_ridge * np.eye(k)) @ phi.T
+        weights = np.einsum("kt,ntd->ndk", projection, demos.Y)               # dims outer
+        fitted = np.einsum("tk,ndk->ntd", phi, weights)
+        self.residual_var_ = np.maximum(((demos.Y - fitted) ** 2).mean(axis=(0, 1)), 1e-6)
+        self.weights_ = weights.reshape(demos.n_demos, d_y * k)
+        self.weight_mean_ = self.weights_.mean(axis=0)
+        centred = self.weights_ - self.weight_mean_
+        cov = centred.T @ centred / demos.n_demos                             # maximum likelihood
+        self.weight_cov_ = cov + self.reg_covar * np.eye(d_y * k)
+        self.d_y_ = d_y
+        return self
+
+    def _obs_var(self) -> np.ndarray:
+        if self.obs_var == "residual":
+            return self.residual_var_
+        return np.full(self.d_y_, self.obs_var)
+
+    def promp(self) -> ProMP:
+        """A ``movement_primitives`` ProMP with the fitted weight distribution."""
+        self._check_fitted()
+        return ProMP(self.d_y_, self.n_weights_per_dim).from_weight_distribution(
+            self.weight_mean_.copy(), self.weight_cov_.copy())
+
+    def predict(self, obs_t, obs_y, query_t) -> np.ndarray:
+        """Mean trajectory at ``query_t`` given the observed points.
+
+        Parameters
+        ----------
+        obs_t, obs_y
+            Observed times ``(n,)`` in [0, 1] and values ``(n, d_y)``; ``n = 0`` gives the
+            unconditioned mean.
+        query_t
+            Times ``(m,)`` in [0, 1].
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(m, d_y)``.
+        """
+        self._check_fitted()
+        obs_t, obs_y = self._check_obs(obs_t, obs_y)
+        query_t = self._check_query(query_t)
+        mean, _ = condition_weight_gaussian(self.weight_mean_, self.weight_cov_,
+                                            self.n_weights_per_dim, obs_t, obs_y,
+                                            self._obs_var())
+        return rbf_basis(self.n_weights_per_dim, query_t) @ mean.reshape(self.d_y_, -1).T
+
+    def conditioned_promp(self, obs_t, obs_y) -> ProMP:
+        """The slow reference: ``ProMP.condition_position`` point by point, keeping each result.
+
+        Its ``mean_trajectory`` on times that end at 1 equals :meth:`predict`.
+        """
+        self._check_fitted()
+        obs_t, obs_y = self._check_obs(obs_t, obs_y)
+        promp = self.promp()
+        y_cov = np.diag(self._obs_var())
+        for t, y in zip(obs_t, obs_y, strict=True):
+            promp = promp.condition_position(y, y_cov=y_cov, t=t, t_max=1.0)
+        return promp
+
+
+# -- GMM over whole trajectories --------------------------------------------------------------
+
+class TrajectoryGMM(_ViaPointModel):
+    """GMM-GMR over whole trajectory vectors (the thesis author's GMM-GMR of Table 4.1).
+
+    See the module docstring for the PCA reduction and the conditioning (thesis Section 4.4.3).
+
+    Parameters
+    ----------
+    n_components
+        Components of the ``gmr.GMM`` (at most the number of demonstrations).
+    explained_variance
+        Fraction of the trajectory variance the PCA keeps, in (0, 1].
+    max_latent_dims
+        Upper bound on the PCA dimension ``q`` (default: the number of demonstrations minus one,
+        the most a sample covariance can support).
+    random_state
+        Seed of the ``gmr.GMM`` (its EM start).
+    init_params
+        ``"kmeans++"`` (default) or ``"random"``: gmr's EM starts.
+    reg_covar
+        Added to the diagonal of every component covariance after EM.
+    min_noise_var
+        Floor of the isotropic residual variance ``eps`` (noise-free sets have none).
+    """
+
+    candidate_counts = TRAJECTORY_GMM_COUNTS
+
+    def __init__(self, n_components: int = 2, *, explained_variance: float = 0.999,
+                 max_latent_dims: int | None = None, random_state: int = 0,
+                 init_params: str = "kmeans++", reg_covar: float = 1e-6,
+                 min_noise_var: float = 1e-6):
+        self.n_components = check_positive_int("n_components", n_components)
+        self.explained_variance = _check_fraction("explained_variance", explained_variance)
+        self.max_latent_dims = (None if max_latent_dims is None
+                                else check_positive_int("max_latent_dims", max_latent_dims))
+        self.random_state = _check_seed("random_state", random_state)
+        self.init_params = _check_init(init_params)
+        self.reg_covar = check_positive_float("reg_covar", reg_covar, allow_zero=True)
+        self.min_noise_var = check_positive_float("min_noise_var", min_noise_var)
+
+    def fit(self, demos: Demonstrations) -> TrajectoryGMM:
+        """PCA of the flattened demonstrations, then EM on their scores."""
+        demos = _check_demos(demos)
+        n = demos.n_demos
+        if n < max(2, self.n_components):
+            raise ValueError(f"demos has {n} demonstrations; TrajectoryGMM needs at least 2 and "
+                             f"at least n_components={self.n_components}")
+        x = demos.Y.reshape(n, -1)                            # entry index = step * d_y + dim
+        self.mean_ = x.mean(axis=0)
+        _, sv, vt = np.linalg.svd(x - self.mean_, full_matrices=False)
+        eig = sv**2 / n
+        total = eig.sum()
+        cap = min(n - 1, x.shape[1]) if self.max_latent_dims is None else min(
+            self.max_latent_dims, n - 1, x.shape[1])
+        if total > 0:
+            q = int(np.searchsorted(np.cumsum(eig) / total, self.explained_variance - 1e-12)) + 1
+        else:
+            q = 1
+        q = max(1, min(q, cap))
+        self.loadings_ = vt[:q].T                              # (T d_y, q)
+        discarded = x.shape[1] - q
+        self.noise_var_ = max(eig[q:].sum() / discarded if discarded else 0.0, self.min_noise_var)
+        scores = (x - self.mean_) @ self.loadings_
+        self.gmm_ = fit_gmm(scores, self.n_components, random_state=self.random_state,
+                            init_params=self.init_params, reg_covar=self.reg_covar)
+        self.scores_ = scores
+        self.t_ = demos.t.copy()
+        self.n_latent_ = q
+        self.d_y_ = demos.d_y
+        return self
+
+    def latent_posterior(self, obs_t, obs_y) -> GMM:
+        """The mixture over PCA scores ``z`` given the observed points (``gmr.GMM.condition``)."""
+        self._check_fitted()
+        obs_t, obs_y = self._check_obs(obs_t, obs_y)
+        gmm = self.gmm_
+        if len(obs_t) == 0:
+            return gmm
+        q, d = self.n_latent_, self.d_y_
+        interp = interpolation_matrix(self.t_, obs_t)                          # (n, T)
+        steps = len(self.t_)
+        loading = np.einsum("jt,tdq->jdq", interp,
+                            self.loadings_.reshape(steps, d, q)).reshape(-1, q)  # (n d, q)
+        obs_mean = (interp @ self.mean_.reshape(steps, d)).ravel()              # (n d,)
+        n_obs = loading.shape[0]
+        s_lt = gmm.covariances @ loading.T                                       # (C, q, n d)
+        joint_cov = np.empty((self.n_components, q + n_obs, q + n_obs))
+        joint_cov[:, :q, :q] = gmm.covariances
+        joint_cov[:, :q, q:] = s_lt
+        joint_cov[:, q:, :q] = np.swapaxes(s_lt, 1, 2)
+        joint_cov[:, q:, q:] = loading @ s_lt + self.noise_var_ * np.eye(n_obs)
+        joint_mean = np.hstack([gmm.means, obs_mean + gmm.means @ loading.T])
+        joint = GMM(self.n_components, priors=gmm.priors, means=joint_mean,
+                    covariances=joint_cov, random_state=self.random_state)
+        posterior = joint.condition(np.arange(q, q + n_obs), obs_y.ravel())
+        if not np.all(np.isfinite(posterior.priors)):
+            raise ValueError("obs_y is too far from every component for the conditioning to be "
+                             "computed (non-finite component weights)")
+        return posterior
+
+    def predict(self, obs_t, obs_y, query_t) -> np.ndarray:
+        """Conditional mean trajectory at ``query_t``, ``(m, d_y)``.
+
+        See :meth:`ProMPBaseline.predict` for the arguments.
+        """
+        self._check_fitted()
+        query_t = self._check_query(query_t)
+        posterior = self.latent_posterior(obs_t, obs_y)
+        z = posterior.priors @ posterior.means
+        traj = (self.mean_ + self.loadings_ @ z).reshape(len(self.t_), self.d_y_)
+        return interpolation_matrix(self.t_, query_t) @ traj
+
+
+# -- GMR with time as input -------------------------------------------------------------------
+
+class TimeGMR(_ViaPointModel):
+    """Classic time-input GMR over ``(t, y)`` points, with component reweighting by via points.
+
+    The formulas are in the module docstring (thesis Section 4.4.3, the GMM-GMR family).
+
+    Why it still averages modes: the model is a density over single points, so an observation
+    informs only the components responsible for its time; at every other time the regression is
+    the ``h_k(t)``-weighted average of the components there, and where components of two modes
+    overlap in time both contribute.  And a component that covers parts of two modes (near their
+    crossings, or everywhere when the components are few) has a single linear-Gaussian
+    ``y | t``, whose mean lies between the modes however the priors are reweighted.
+
+    Parameters
+    ----------
+    n_components
+        Components of the ``gmr.GMM`` over ``(t, y)``.
+    random_state, init_params, reg_covar
+        As in :class:`TrajectoryGMM`.
+    """
+
+    candidate_counts = TIME_GMR_COUNTS
+
+    def __init__(self, n_components: int = 8, *, random_state: int = 0,
+                 init_params: str = "kmeans++", reg_covar: float = 1e-6):
+        self.n_components = check_positive_int("n_components", n_components)
+        self.random_state = _check_seed("random_state", random_state)
+        self.init_params = _check_init(init_params)
+        self.reg_covar = check_positive_float("reg_covar", reg_covar, allow_zero=True)
+
+    def fit(self, demos: Demonstrations) -> TimeGMR:
+        """EM on the ``n_demos * n_steps`` points ``(t, y)``."""
+        demos = _check_demos(demos)
+        points = np.column_stack([np.tile(demos.t, demos.n_demos),
+                                  demos.Y.reshape(-1, demos.d_y)])
+        if len(points) < self.n_components:
+            raise ValueError(f"demos has {len(points)} points, fewer than "
+                             f"n_components={self.n_components}")
+        self.gmm_ = fit_gmm(points, self.n_components, random_state=self.random_state,
+                            init_params=self.init_params, reg_covar=self.reg_covar)
+        self.d_y_ = demos.d_y
+        return self
+
+    def component_priors(self, obs_t, obs_y) -> np.ndarray:
+        """The component priors ``pi'`` after the via-point update (``(n_components,)``)."""
+        self._check_fitted()
+        obs_t, obs_y = self._check_obs(obs_t, obs_y)
+        gmm = self.gmm_
+        log_prior = np.log(np.maximum(gmm.priors, np.finfo(float).tiny))
+        if len(obs_t) == 0:
+            return np.exp(log_prior - logsumexp(log_prior))
+        mu_t, mu_y = gmm.means[:, 0], gmm.means[:, 1:]                       # (C,), (C, d)
+        var_t = gmm.covariances[:, 0, 0]
+        cov_yt = gmm.covariances[:, 1:, 0]                                   # (C, d)
+        cov_yy = gmm.covariances[:, 1:, 1:]                                  # (C, d, d)
+        dt = obs_t[:, None] - mu_t[None, :]                                  # (n, C)
+        log_pt = -0.5 * (dt**2 / var_t + np.log(2 * np.pi * var_t))
+        log_h = log_prior + log_pt
+        log_h = log_h - logsumexp(log_h, axis=1, keepdims=True)             # log P(k | t_j)
+        cond_mean = mu_y[None] + (cov_yt / var_t[:, None])[None] * dt[:, :, None]  # (n, C, d)
+        cond_cov = cov_yy - np.einsum("ci,cj->cij", cov_yt, cov_yt) / var_t[:, None, None]
+        chol = np.linalg.cholesky(cond_cov)                                  # (C, d, d)
+        resid = obs_y[:, None, :] - cond_mean                                # (n, C, d)
+        white = np.linalg.solve(chol[None], resid[..., None])[..., 0]
+        log_det = 2 * np.log(np.diagonal(chol, axis1=1, axis2=2)).sum(axis=1)
+        log_py = -0.5 * ((white**2).sum(axis=-1) + log_det + self.d_y_ * np.log(2 * np.pi))
+        log_py_mix = logsumexp(log_h + log_py, axis=1, keepdims=True)        # log p(y_j | t_j)
+        log_post = log_prior + (np.exp(log_h) * (log_py - log_py_mix)).sum(axis=0)
+        return np.exp(log_post - logsumexp(log_post))
+
+    def predict(self, obs_t, obs_y, query_t) -> np.ndarray:
+        """GMR mean at ``query_t`` with the via-point priors, ``(m, d_y)``.
+
+        See :meth:`ProMPBaseline.predict` for the arguments.
+        """
+        self._check_fitted()
+        query_t = self._check_query(query_t)
+        priors = self.component_priors(obs_t, obs_y)
+        gmm = GMM(self.n_components, priors=priors, means=self.gmm_.means,
+                  covariances=self.gmm_.covariances, random_state=self.random_state)
+        return gmm.predict(np.array([0]), query_t[:, None])
+
+
+# -- choosing the size on validation tests ----------------------------------------------------
+
+class ValidationSweep(NamedTuple):
+    """The chosen size, every candidate's mean validation MAD, and the chosen model (fitted)."""
+
+    best: int
+    candidates: np.ndarray
+    val_mad: np.ndarray
+    model: _ViaPointModel
+
+
+def _check_tests(val: Demonstrations, val_tests) -> list[ViaPointTest]:
+    _check_demos(val)
+    tests = list(val_tests) if not isinstance(val_tests, str | bytes) else None
+    if not tests or not all(isinstance(v, ViaPointTest) for v in tests):
+        raise TypeError("val_tests must be a non-empty list of ViaPointTest "
+                        "(lfdbook.evaluation.protocols.via_point_tests on the validation set)")
+    if max(v.demo for v in tests) >= val.n_demos:
+        raise ValueError("val_tests refer to demonstrations that val does not have: draw them "
+                         "from the validation set")
+    return tests
+
+
+def _sweep(make, candidates, train, val, val_tests, tie_rtol) -> ValidationSweep:
+    train = _check_demos(train)
+    tie_rtol = check_positive_float("tie_rtol", tie_rtol, allow_zero=True)
+    tests = _check_tests(val, val_tests)
+    models, mad = [], np.empty(len(candidates))
+    for j, size in enumerate(candidates):
+        model = make(int(size)).fit(train)
+        mad[j] = evaluate_via_point_tests(model.predict, val, tests)["mad"].mean()
+        models.append(model)
+    # Scores within tie_rtol of the best count as equal; the first listed (smallest) one wins.
+    best = int(np.flatnonzero(mad <= mad.min() * (1 + tie_rtol))[0])
+    return ValidationSweep(int(candidates[best]), np.asarray(candidates), mad, models[best])
+
+
+def select_promp_basis(train: Demonstrations, val: Demonstrations, val_tests,
+                       counts=PROMP_BASIS_COUNTS, *, tie_rtol: float = 0.01,
+                       **model_kwargs) -> ValidationSweep:
+    """Choose :class:`ProMPBaseline`'s basis count by the mean MAD on validation via-point tests.
+
+    Each count is fitted on ``train`` and scored by
+    :func:`lfdbook.evaluation.protocols.evaluate_via_point_tests` on ``val_tests``, drawn from
+    ``val`` (demonstrations held out of ``train``).  The default candidates are
+    :data:`PROMP_BASIS_COUNTS`; ``model_kwargs`` go to :class:`ProMPBaseline`.  The first
+    candidate (list them smallest first) whose mean MAD is within ``tie_rtol`` (relative) of the
+    best is chosen, so that differences in the noise (a trajectory GMM scores 9.0e-6 with 2 or
+    with 8 components on the bimodal set) do not pick a bigger model.
+    """
+    counts = _check_counts(counts)
+    return _sweep(lambda k: ProMPBaseline(k, **model_kwargs), counts, train, val, val_tests,
+                  tie_rtol)
+
+
+def select_gmm_components(train: Demonstrations, val: Demonstrations, val_tests, counts=None,
+                          *, model_class=TrajectoryGMM, tie_rtol: float = 0.01,
+                          **model_kwargs) -> ValidationSweep:
+    """Choose the component count of a GMM baseline by the mean MAD on validation tests.
+
+    ``model_class`` is :class:`TrajectoryGMM` (default) or :class:`TimeGMR`; ``counts`` defaults
+    to its ``candidate_counts`` (:data:`TRAJECTORY_GMM_COUNTS`, :data:`TIME_GMR_COUNTS`).  See
+    :func:`select_promp_basis` for the protocol and ``tie_rtol``; ``model_kwargs`` go to
+    ``model_class``.
+    """
+    if model_class not in (TrajectoryGMM, TimeGMR):
+        raise TypeError(f"model_class must be TrajectoryGMM or TimeGMR, got {model_class!r}")
+    if counts is None:
+        counts = model_class.candidate_counts
+    if isinstance(counts, str) or not hasattr(counts, "__iter__"):
+        raise TypeError(f"counts must be a sequence of component counts, got {counts!r}")
+    counts = np.array([check_positive_int(f"counts[{i}]", c) for i, c in enumerate(counts)], int)
+    if counts.size == 0:
+        raise ValueError("counts is empty")
+    return _sweep(lambda c: model_class(c, **model_kwargs), counts, train, val, val_tests,
+                  tie_rtol)

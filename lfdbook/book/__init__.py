@@ -1,0 +1,1 @@
+"""The book machinery: the notebook harness, the thesis' targets and the reproduction report."""

@@ -1,0 +1,368 @@
+"""The notebook harness: discover, check, execute (headless, under papermill) and stage the book.
+
+``make book``, ``make test`` and ``make reproduce`` all go through this module, so a notebook runs
+the same way everywhere::
+
+    python -m lfdbook.book.harness execute --profile smoke          # every notebook, changed ones
+    only python -m lfdbook.book.harness book --profile quick --out book  # execute, stage,
+    jupyter-book build python -m lfdbook.book.harness check                            # hygiene
+    checks, no execution
+
+Executed notebooks go to ``build/executed/<profile>/`` (never into ``notebooks/``).  A notebook is
+re-executed only when its *fingerprint* changed: a hash of its source, the ``lfdbook`` package
+sources, ``environment.lock`` and the profile.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from lfdbook import headless
+from lfdbook.paths import BUILD_DIR, REPO_ROOT, RESULTS_DIR
+from lfdbook.profiles import DEFAULT_PROFILE, get_profile
+
+NOTEBOOK_DIR = REPO_ROOT / "notebooks"
+BOOK_DIR = REPO_ROOT / "book"
+PACKAGE_DIR = REPO_ROOT / "lfdbook"
+#: Where ``make`` unpacks the npm ``mathjax`` package (see the Makefile).
+MATHJAX_DIR = REPO_ROOT / ".cache" / "mathjax" / "es5"
+
+
+class NotebookExecutionError(RuntimeError):
+    """A notebook failed: the message names the notebook, the cell and the exception."""
+
+
+class NotebookCheckError(ValueError):
+    """A notebook source breaks a house rule (see :func:`check_notebook_source`)."""
+
+
+# -- discovery and hygiene ------------------------------------------------------------------
+def discover_notebooks(notebook_dir: Path = NOTEBOOK_DIR) -> list[Path]:
+    """Every jupytext source ``notebooks/*.py``, sorted by name (no list to maintain)."""
+    return sorted(p for p in Path(notebook_dir).glob("*.py") if not p.name.startswith("_"))
+
+
+def read_source(path: Path):
+    """Read a jupytext percent source into an ``nbformat`` notebook."""
+    import jupytext
+
+    return jupytext.read(str(path), fmt="py:percent")
+
+
+def parameters_cell(nb):
+    """The first code cell tagged ``parameters``, or ``None``."""
+    for cell in nb.cells:
+        if cell.cell_type == "code" and "parameters" in cell.get("metadata", {}).get("tags", []):
+            return cell
+    return None
+
+
+def _assignments(source: str) -> dict[str, object]:
+    values: dict[str, object] = {}
+    for node in ast.parse(source).body:
+        if isinstance(node, ast.Assign | ast.AnnAssign):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            for target in targets:
+                if isinstance(target, ast.Name) and node.value is not None:
+                    try:
+                        values[target.id] = ast.literal_eval(node.value)
+                    except ValueError:
+                        values[target.id] = ...  # assigned, but not a literal
+    return values
+
+
+def check_notebook_source(nb, name: str = "notebook") -> list[str]:
+    """House rules for a notebook source; returns the problems found (empty when it is fine).
+
+    * a ``kernelspec`` in the metadata (papermill needs it);
+    * a code cell tagged ``parameters`` that assigns ``PROFILE`` and ``SEED`` as literals;
+    * the default ``PROFILE`` is ``"quick"`` (what a reader gets), and ``SEED`` is an integer.
+    """
+    problems = []
+    if "kernelspec" not in nb.get("metadata", {}):
+        problems.append(f"{name}: no kernelspec in the jupytext header")
+    cell = parameters_cell(nb)
+    if cell is None:
+        problems.append(f"{name}: no code cell tagged 'parameters'")
+        return problems
+    try:
+        values = _assignments(cell.source)
+    except SyntaxError as exc:
+        return problems + [f"{name}: the parameters cell does not parse: {exc}"]
+    if "PROFILE" not in values:
+        problems.append(f"{name}: the parameters cell does not set PROFILE")
+    elif values["PROFILE"] != DEFAULT_PROFILE:
+        problems.append(
+            f"{name}: default PROFILE is {values['PROFILE']!r}, expected {DEFAULT_PROFILE!r}"
+        )
+    if "SEED" not in values:
+        problems.append(f"{name}: the parameters cell does not set SEED")
+    elif isinstance(values["SEED"], bool) or not isinstance(values["SEED"], int):
+        problems.append(f"{name}: SEED must be an integer literal, got {values['SEED']!r}")
+    return problems
+
+
+def notebook_has_outputs(nb_json: dict) -> bool:
+    """True when an ``.ipynb`` (as parsed JSON) carries outputs or execution counts."""
+    for cell in nb_json.get("cells", []):
+        if cell.get("cell_type") != "code":
+            continue
+        if cell.get("outputs") or cell.get("execution_count") is not None:
+            return True
+    return False
+
+
+def tracked_ipynb_files(root: Path = REPO_ROOT) -> list[Path]:
+    """``.ipynb`` files in the repository (git-tracked ones, or all outside build folders)."""
+    try:
+        out = subprocess.run(
+            ["git", "ls-files", "--cached", "--others", "--exclude-standard", "*.ipynb"],
+            cwd=root, capture_output=True, text=True, check=True,
+        ).stdout
+        return [root / line for line in out.splitlines() if line]
+    except (OSError, subprocess.CalledProcessError):
+        skip = {".venv", "build", "_build", ".ipynb_checkpoints"}
+        return [p for p in root.rglob("*.ipynb") if not skip & set(p.relative_to(root).parts)]
+
+
+# -- execution ------------------------------------------------------------------------------
+def fingerprint(source: Path, profile: str) -> str:
+    """Hash of what a notebook's executed output depends on."""
+    h = hashlib.sha256()
+    h.update(profile.encode())
+    h.update(Path(source).read_bytes())
+    for path in sorted(PACKAGE_DIR.rglob("*.py")):
+        h.update(str(path.relative_to(PACKAGE_DIR)).encode())
+        h.update(path.read_bytes())
+    for name in ("environment.lock", "environment.nodeps.lock"):
+        lock = REPO_ROOT / name
+        if lock.exists():
+            h.update(lock.read_bytes())
+    return h.hexdigest()
+
+
+@dataclass
+class ExecutionRecord:
+    """What happened to one notebook."""
+
+    name: str
+    output: Path
+    wall_s: float
+    executed: bool  # False when the cached output was still valid
+
+
+def executed_dir(profile: str, build_dir: Path = BUILD_DIR) -> Path:
+    return Path(build_dir) / "executed" / get_profile(profile).name
+
+
+def execute_notebook(
+    source: Path,
+    profile: str,
+    *,
+    build_dir: Path = BUILD_DIR,
+    seed: int | None = None,
+    force: bool = False,
+    timeout_s: float | None = None,
+) -> ExecutionRecord:
+    """Convert ``source`` with jupytext and execute it under papermill with ``PROFILE=profile``.
+
+    The output goes to ``build/executed/<profile>/<name>.ipynb``.  It is skipped when the output
+    exists and its fingerprint is unchanged (unless ``force``).
+
+    Raises
+    ------
+    NotebookExecutionError
+        Naming the notebook, the failing cell (index and first source line) and the exception.
+    """
+    import nbformat
+    import papermill
+
+    prof = get_profile(profile)
+    source = Path(source)
+    out_dir = executed_dir(prof.name, build_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    output = out_dir / f"{source.stem}.ipynb"
+    stamp = out_dir / f"{source.stem}.fingerprint"
+    digest = fingerprint(source, prof.name)
+    if not force and output.exists() and stamp.exists() and stamp.read_text() == digest:
+        return ExecutionRecord(source.stem, output, 0.0, executed=False)
+
+    nb = read_source(source)
+    problems = check_notebook_source(nb, source.name)
+    if problems:
+        raise NotebookCheckError("; ".join(problems))
+    converted = Path(build_dir) / "converted" / f"{source.stem}.ipynb"
+    converted.parent.mkdir(parents=True, exist_ok=True)
+    nbformat.write(nb, str(converted))
+
+    params = {"PROFILE": prof.name}
+    if seed is not None:
+        params["SEED"] = int(seed)
+    stamp.unlink(missing_ok=True)
+    old_env = dict(os.environ)
+    os.environ.update(headless.kernel_env())
+    start = time.perf_counter()
+    try:
+        papermill.execute_notebook(
+            str(converted), str(output), parameters=params, kernel_name="python3",
+            cwd=str(source.parent), progress_bar=False, log_output=False,
+            execution_timeout=timeout_s,
+        )
+    except papermill.PapermillExecutionError as exc:
+        first_line = (exc.source or "").strip().splitlines()[:1]
+        raise NotebookExecutionError(
+            f"notebook {source.name} (PROFILE={prof.name}) failed in cell {exc.cell_index} "
+            f"(execution count {exc.exec_count}, starting {first_line[0] if first_line else ''!r}):"
+            f" {exc.ename}: {exc.evalue}\n  executed copy with the traceback: {output}"
+        ) from None
+    finally:
+        os.environ.clear()
+        os.environ.update(old_env)
+    wall = time.perf_counter() - start
+    _record_wall_time(output, wall, prof.name)
+    stamp.write_text(digest)
+    return ExecutionRecord(source.stem, output, wall, executed=True)
+
+
+def _record_wall_time(output: Path, wall_s: float, profile: str) -> None:
+    """Store the wall time in the executed notebook's metadata (the book shows it)."""
+    import nbformat
+
+    nb = nbformat.read(str(output), as_version=4)
+    nb.metadata.setdefault("lfdbook", {}).update(
+        {"profile": profile, "wall_time_s": round(wall_s, 2)}
+    )
+    nbformat.write(nb, str(output))
+
+
+def execute_all(profile: str, *, build_dir: Path = BUILD_DIR, force: bool = False,
+                names: list[str] | None = None) -> list[ExecutionRecord]:
+    """Execute every discovered notebook (or those in ``names``) that changed; print wall times."""
+    records = []
+    for source in discover_notebooks():
+        if names and source.stem not in names:
+            continue
+        rec = execute_notebook(source, profile, build_dir=build_dir, force=force)
+        state = f"{rec.wall_s:6.1f} s" if rec.executed else "   cached"
+        print(f"[lfdbook] {profile:5s} {state}  {source.name}", flush=True)
+        records.append(rec)
+    return records
+
+
+# -- the book -------------------------------------------------------------------------------
+def _sync_tree(src: Path, dst: Path) -> None:
+    """Copy ``src`` into ``dst``, touching only files whose content differs (Sphinx rebuilds by
+    modification time, so untouched files stay untouched)."""
+    for path in src.rglob("*"):
+        rel = path.relative_to(src)
+        if rel.parts and rel.parts[0] == "_build":
+            continue
+        target = dst / rel
+        if path.is_dir():
+            target.mkdir(parents=True, exist_ok=True)
+        elif not target.exists() or target.read_bytes() != path.read_bytes():
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(path, target)
+
+
+def stage_book(profile: str, *, build_dir: Path = BUILD_DIR) -> Path:
+    """Assemble the book sources for ``profile`` in ``build/site/<profile>/``.
+
+    The stage holds ``book/`` itself, the executed notebooks under ``executed/``, the generated
+    reproduction report and the local MathJax copy.
+    """
+    from lfdbook.book import report
+
+    prof = get_profile(profile)
+    stage = Path(build_dir) / "site" / prof.name
+    stage.mkdir(parents=True, exist_ok=True)
+    _sync_tree(BOOK_DIR, stage)
+    _sync_tree(executed_dir(prof.name, build_dir), stage / "executed")
+    for junk in (stage / "executed").glob("*.fingerprint"):
+        junk.unlink()
+    text = report.render_markdown(report.load_results(RESULTS_DIR))
+    page = stage / "report.md"
+    if not page.exists() or page.read_text() != text:
+        page.write_text(text)
+    if not MATHJAX_DIR.joinpath("tex-chtml.js").exists():
+        raise FileNotFoundError(
+            f"local MathJax not found at {MATHJAX_DIR}; run `make mathjax` (the Makefile's book "
+            "target does this) so that math renders offline"
+        )
+    mj = stage / "_assets" / "mathjax"
+    if not mj.joinpath("tex-chtml.js").exists():
+        shutil.copytree(MATHJAX_DIR, mj, dirs_exist_ok=True)
+    return stage
+
+
+def build_book(profile: str = DEFAULT_PROFILE, *, out: Path | None = None,
+               build_dir: Path = BUILD_DIR, force: bool = False) -> Path:
+    """Execute what changed, stage, and run ``jupyter-book build``; return ``index.html``."""
+    prof = get_profile(profile)
+    execute_all(prof.name, build_dir=build_dir, force=force)
+    stage = stage_book(prof.name, build_dir=build_dir)
+    out = Path(out) if out is not None else stage
+    jb = Path(sys.executable).parent / "jupyter-book"
+    if not jb.exists():
+        raise FileNotFoundError(f"{jb} not found: install the 'book' extra (make setup does)")
+    cmd = [str(jb), "build", str(stage), "--path-output", str(out)]
+    start = time.perf_counter()
+    proc = subprocess.run(cmd, env=headless.script_env(), capture_output=True, text=True)
+    if proc.returncode != 0:
+        sys.stderr.write(proc.stdout[-6000:] + proc.stderr[-6000:])
+        raise RuntimeError(f"jupyter-book build failed (exit {proc.returncode})")
+    index = out / "_build" / "html" / "index.html"
+    print(f"[lfdbook] book built in {time.perf_counter() - start:.1f} s: {index}", flush=True)
+    return index
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m lfdbook.book.harness", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True)
+    for name in ("execute", "book"):
+        p = sub.add_parser(name)
+        p.add_argument("--profile", default=DEFAULT_PROFILE)
+        p.add_argument("--force", action="store_true", help="re-execute even if unchanged")
+        p.add_argument("--build-dir", type=Path, default=BUILD_DIR)
+        if name == "execute":
+            p.add_argument("names", nargs="*", help="notebook names (default: all)")
+        else:
+            p.add_argument("--out", type=Path, default=None,
+                           help="where _build/html goes (default: the staging folder)")
+    sub.add_parser("check")
+    args = parser.parse_args(argv)
+    headless.apply_defaults()
+    if args.command == "check":
+        problems = []
+        for source in discover_notebooks():
+            problems += check_notebook_source(read_source(source), source.name)
+        for path in tracked_ipynb_files():
+            if notebook_has_outputs(json.loads(path.read_text())):
+                problems.append(f"{path.relative_to(REPO_ROOT)}: committed with outputs")
+        print("\n".join(problems) or "[lfdbook] notebooks: all checks pass")
+        return 1 if problems else 0
+    try:
+        if args.command == "execute":
+            execute_all(args.profile, build_dir=args.build_dir, force=args.force,
+                        names=args.names or None)
+        else:
+            build_book(args.profile, out=args.out, build_dir=args.build_dir, force=args.force)
+    except (NotebookExecutionError, NotebookCheckError, ValueError) as exc:
+        print(f"[lfdbook] error: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

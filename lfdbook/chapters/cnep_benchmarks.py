@@ -1,0 +1,642 @@
+"""The experiments of Chapter 4's synthetic benchmarks: Tables 4.1-4.3 and Figures 4.5-4.7.
+
+Every function here is used by notebooks ``04a``/``04b``, by ``tests/`` and by the reproduction
+report, so all of them see the same data, models, budgets and scores.
+
+Protocol (Section 4.4.3, :mod:`lfdbook.evaluation.cnep_protocol`)
+    Six seeded data sets with 50 saved via-point tests each.  A model is conditioned on a test's
+    two points (an intermediate one where two modes come close, and the end point) and scored
+    against the training demonstration nearest to them: ``mad`` (mean absolute deviation, the
+    number the thesis' tables report under the name "MSE") and ``mse`` (mean squared error to
+    that demonstration).  Sizes (ProMP basis count, GMM components) are chosen on tests drawn
+    the same way on the held-out validation split, never on the test set.
+
+Neural models (:func:`make_model`, :func:`train_job`)
+    The thesis' sizes: one hidden layer of 128 in the encoder and in each expert, latent 128;
+    ``K = 2`` experts on the unimodal and bimodal sets and ``K = 4`` on the multimodal one (the
+    author's ~51k and ~85k parameters).  The CNMP baseline has the same encoder and one hidden
+    layer in its query network widened until it has as many parameters as the CNEP it is
+    compared with (:func:`matched_cnmp_width`).  Every network takes the positional-encoding
+    phase of Eq. 5.1 instead of the raw time (16 features): with raw time neither model learns
+    these sets within a CPU budget (:mod:`lfdbook.chapters.cnp_from_scratch`).  Recipe: the author's
+    (batch 32, ``n_max = m_max = 10``, Adam 3e-4; unimodal batch 6, ``n_max = m_max = 6``, Adam
+    1e-4), the best weights by validation error kept, one set of context times per batch for CNEP
+    (its gate needs it) and per sample for CNMP (its better setting).
+
+Variants (Table 4.2)
+    ``CNEP-Uni`` drops the batch-entropy term (``a2 = 0``), ``CNEP-UnSpec`` the individual one
+    (``a3 = 0``), ``CNEP-Rec`` both.  ``CNEP-MoE`` is *the same trained CNEP* read out as the
+    gate-weighted mixture of its experts instead of the winner-take-all expert: the training
+    loss does not depend on the read-out, so scoring one network both ways is a paired
+    comparison of the two read-outs alone.
+
+Grid runs (:func:`run_grid`)
+    Every training is a job dict; jobs run in one-thread worker processes (two side by side
+    finish in about the time of one two-thread run) and each result is cached on disk under a
+    hash of its job, so an interrupted ``full`` run resumes where it stopped and the notebooks,
+    ``python -m lfdbook.chapters.cnep_benchmarks`` and the tests share finished trainings.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from lfdbook import paths
+from lfdbook.evaluation import cnep_protocol, protocols
+from lfdbook.models.cnep import CNEP, LossWeights
+from lfdbook.models.cnp import CNMP
+from lfdbook.models.phases import PositionalEncoding, step_index_scale
+from lfdbook.profiles import get_profile
+from lfdbook.seeding import check_seed, seed_everything
+from lfdbook.training import fit
+from lfdbook.validation import check_positive_int
+
+#: Positional-encoding features of every Chapter 4 network (frequencies scaled by 0.2).
+PE_DIM = 16
+#: Encoder, latent and expert sizes of the thesis' synthetic runs.
+ENCODER_WIDTHS = (128,)
+LATENT_DIM = 128
+EXPERT_WIDTHS = (128,)
+
+#: The author's recipes (Section 4.4.3 and the public code).
+RECIPES = {
+    "unimodal": {"batch_size": 6, "n_max": 6, "m_max": 6, "lr": 1e-4},
+    "default": {"batch_size": 32, "n_max": 10, "m_max": 10, "lr": 3e-4},
+}
+#: Experts of "CNEP" per data set in Tables 4.1 and 4.2 (Table 4.3 sets K explicitly).
+DEFAULT_EXPERTS = {"unimodal": 2, "bimodal": 2, "multimodal": 4,
+                   "modes_2": 2, "modes_4": 4, "modes_6": 6}
+
+#: Loss weights of the Table 4.2 variants, relative to the author's (before rescaling by K).
+VARIANT_WEIGHTS = {
+    "CNEP": LossWeights(),
+    "CNEP-Uni": LossWeights(batch=0.0),
+    "CNEP-UnSpec": LossWeights(ind=0.0),
+    "CNEP-Rec": LossWeights(batch=0.0, ind=0.0),
+}
+NEURAL_METHODS = ("CNMP", *VARIANT_WEIGHTS)
+#: Methods :func:`train_job` trains (Stable MP is a seeded neural baseline, too).
+TRAINED_METHODS = (*NEURAL_METHODS, "Stable MP")
+#: Stable MP's iterations per profile do not follow the CNEP budget (its defaults: 3000).
+STABLE_MP_ITERS = 3000
+#: Tests whose predictions every training keeps (Figure 4.7's example rows).
+N_EXAMPLES = 3
+
+#: Where :func:`run_grid` caches finished trainings.
+CACHE_DIR = paths.CACHE_DIR / "cnep"
+
+
+def recipe_for(dataset: str) -> dict:
+    """The training recipe for ``dataset`` (a copy)."""
+    cnep_protocol.dataset_spec(dataset)
+    return dict(RECIPES["unimodal" if dataset == "unimodal" else "default"])
+
+
+def phase_for(n_steps: int) -> PositionalEncoding:
+    return PositionalEncoding(PE_DIM, step_index_scale(n_steps))
+
+
+def n_params(model) -> int:
+    return sum(p.numel() for p in model.parameters())
+
+
+def make_cnep(n_experts: int, n_steps: int, variant: str = "CNEP") -> CNEP:
+    """A CNEP of the thesis' synthetic sizes with ``variant``'s loss weights."""
+    if variant not in VARIANT_WEIGHTS:
+        raise ValueError(f"variant must be one of {sorted(VARIANT_WEIGHTS)}, got {variant!r}")
+    return CNEP(d_y=1, n_experts=check_positive_int("n_experts", n_experts),
+                encoder_widths=ENCODER_WIDTHS, latent_dim=LATENT_DIM,
+                decoder_widths=EXPERT_WIDTHS, phase=phase_for(n_steps),
+                loss_weights=VARIANT_WEIGHTS[variant])
+
+
+def matched_cnmp_width(n_experts: int, n_steps: int) -> int:
+    """The query-network width of a CNMP with as many parameters as a K-expert CNEP.
+
+    Both share the encoder; a one-hidden-layer query network of width ``h`` on ``D`` inputs
+    with two outputs has ``(D + 3) h + 2`` parameters, so ``h`` is the nearest integer to the
+    CNEP's gate-plus-experts count minus 2, over ``D + 3``.
+    """
+    cnep = make_cnep(n_experts, n_steps)
+    d_in = LATENT_DIM + PE_DIM
+    rest = n_params(cnep.gate) + n_params(cnep.experts)
+    return max(1, round((rest - 2) / (d_in + 3)))
+
+
+def make_model(method: str, dataset: str, n_experts: int | None = None):
+    """The network of ``method`` (one of :data:`NEURAL_METHODS`) for ``dataset``.
+
+    ``n_experts`` defaults to :data:`DEFAULT_EXPERTS`; for CNMP it is the CNEP whose parameter
+    count the CNMP matches.
+    """
+    spec = cnep_protocol.dataset_spec(dataset)
+    n_steps = spec().n_steps
+    k = DEFAULT_EXPERTS[dataset] if n_experts is None else check_positive_int(
+        "n_experts", n_experts)
+    if method == "CNMP":
+        return CNMP(d_y=1, encoder_widths=ENCODER_WIDTHS, latent_dim=LATENT_DIM,
+                    decoder_widths=(matched_cnmp_width(k, n_steps),), phase=phase_for(n_steps))
+    if method in VARIANT_WEIGHTS:
+        return make_cnep(k, n_steps, method)
+    raise ValueError(f"method must be one of {list(NEURAL_METHODS)}, got {method!r}")
+
+
+# -- one training ---------------------------------------------------------------------------------
+def score_model(model, train, tests, *, mode: str | None = None) -> dict:
+    """Per-test ``mad`` and ``mse`` of a network on the via-point ``tests`` (lists)."""
+    if mode is None:
+        predict = lambda ot, oy, qt: model.predict(ot, oy, qt).mean  # noqa: E731
+    else:
+        predict = lambda ot, oy, qt: model.predict(ot, oy, qt, mode=mode).mean  # noqa: E731
+    res = protocols.evaluate_via_point_tests(predict, train, tests)
+    return {"mad": res["mad"].tolist(), "mse": res["mse"].tolist()}
+
+
+def train_job(job: dict, *, progress: bool = False, keep_model: bool = False,
+              gate_every: int = 0) -> dict:
+    """Train and score one network described by ``job``.
+
+    ``job``: ``method`` (:data:`NEURAL_METHODS`), ``dataset``, ``n_iters``, ``seed`` and
+    optionally ``n_experts``.  Returns the job's keys plus ``n_params``, ``wall_s`` (training
+    only), per-test ``mad``/``mse`` (and ``moe_mad``/``moe_mse``, ``routing`` and ``usage`` for
+    a CNEP), the loss ``history`` and, with ``gate_every``, ``gate_trace``: the mean gate
+    probabilities of each mode's validation demonstrations every ``gate_every`` iterations.
+    """
+    job = check_job(job)
+    dataset = job["dataset"]
+    if job["method"] == "Stable MP":
+        train, _ = cnep_protocol.cnep_dataset(dataset)
+        return _train_stable_mp(job, train, cnep_protocol.tests_for(dataset),
+                                progress=progress, keep_model=keep_model)
+    train, val, tests, model = _job_setup(job)
+    is_cnep = isinstance(model, CNEP)
+    trace = {"iters": [], "gate": []}
+    gate_rng_seed = 11
+
+    def record_gate(i, m, history):
+        trace["iters"].append(i)
+        trace["gate"].append(mode_gates(m, val, seed=gate_rng_seed).tolist())
+        m.train()
+        return False
+
+    start = time.perf_counter()
+    history = fit(model, train, val, n_iters=job["n_iters"], seed=job["seed"],
+                  shared_times=is_cnep, progress=progress,
+                  callback=record_gate if (gate_every and is_cnep) else None,
+                  callback_every=gate_every or 100, **recipe_for(dataset))
+    wall = time.perf_counter() - start
+    model.eval()
+    out = dict(job, n_params=n_params(model), wall_s=wall, **score_model(model, train, tests))
+    out["examples"] = [np.asarray(model.predict(t.obs_t, t.obs_y, train.t).mean)[:, 0].tolist()
+                       for t in tests[:N_EXAMPLES]]
+    if is_cnep:
+        moe = score_model(model, train, tests, mode="moe")
+        out["moe_mad"], out["moe_mse"] = moe["mad"], moe["mse"]
+        acc, experts = protocols.routing_accuracy(model, val, n_obs=3,
+                                                   rng=np.random.default_rng(7))
+        out["routing"] = float(acc)
+        out["usage"] = np.bincount(experts, minlength=model.n_experts).tolist()
+    out["history"] = {"iters": list(history.iters), "loss": list(history.loss),
+                      "val_iters": list(history.val_iters), "val_mse": list(history.val_mse)}
+    if gate_every and is_cnep:
+        out["gate_trace"] = trace
+    if keep_model:
+        out["model"] = model
+    return out
+
+
+def _job_setup(job: dict):
+    """A checked network job's ``(train, val, tests, model)``, the model seeded by the job."""
+    train, val = cnep_protocol.cnep_dataset(job["dataset"])
+    tests = cnep_protocol.tests_for(job["dataset"])
+    seed_everything(job["seed"])
+    return train, val, tests, make_model(job["method"], job["dataset"], job.get("n_experts"))
+
+
+def _train_stable_mp(job, train, tests, *, progress, keep_model) -> dict:
+    from lfdbook.baselines.stable_mp import StableMP
+
+    model = StableMP().fit(train, n_iters=job["n_iters"], seed=job["seed"], progress=progress)
+    res = protocols.evaluate_via_point_tests(model.predict, train, tests)
+    out = dict(job, n_params=n_params(model.net_), wall_s=float(model.history_["wall_s"]),
+               mad=res["mad"].tolist(), mse=res["mse"].tolist(),
+               examples=[np.asarray(model.predict(t.obs_t, t.obs_y, train.t))[:, 0].tolist()
+                         for t in tests[:N_EXAMPLES]])
+    if keep_model:
+        out["model"] = model
+    return out
+
+
+def mode_gates(model: CNEP, demos, *, n_obs: int = 3, seed: int = 11) -> np.ndarray:
+    """Mean gate probabilities per mode, given ``n_obs`` random points of each demonstration.
+
+    Returns ``(n_modes, K)``: row ``c`` is the average gate of the demonstrations labelled ``c``.
+    """
+    rng = np.random.default_rng(seed)
+    idx = np.stack([np.sort(rng.choice(demos.n_steps, n_obs, replace=False))
+                    for _ in range(demos.n_demos)])
+    rows = np.arange(demos.n_demos)[:, None]
+    gate = model.predict(demos.t[idx], demos.Y[rows, idx], demos.t[idx[:, :1]]).gate
+    labels = demos.labels
+    return np.stack([gate[labels == c].mean(axis=0) for c in np.unique(labels)])
+
+
+def check_job(job) -> dict:
+    """Validate a job dict (TypeError / ValueError naming the bad key)."""
+    if not isinstance(job, dict):
+        raise TypeError(f"a job must be a dict, got {type(job).__name__}")
+    missing = {"method", "dataset", "n_iters", "seed"} - set(job)
+    if missing:
+        raise ValueError(f"job lacks {sorted(missing)}: {job}")
+    unknown = set(job) - {"method", "dataset", "n_iters", "seed", "n_experts"}
+    if unknown:
+        raise ValueError(f"job has unknown keys {sorted(unknown)}")
+    if job["method"] not in TRAINED_METHODS:
+        raise ValueError(f"job['method'] must be one of {list(TRAINED_METHODS)}, "
+                         f"got {job['method']!r}")
+    cnep_protocol.dataset_spec(job["dataset"])
+    out = dict(job, n_iters=check_positive_int("job['n_iters']", job["n_iters"]),
+               seed=check_seed(job["seed"]))
+    if "n_experts" in job:
+        out["n_experts"] = check_positive_int("job['n_experts']", job["n_experts"])
+    return out
+
+
+def budget_curve(job: dict, every: int) -> dict:
+    """Train ``job`` and score it on the saved tests every ``every`` iterations.
+
+    The scores are those of the weights at that iteration (no best-model restore), so the
+    curve shows how the via-point error of a method develops with the training budget.
+    Returns ``{"job", "iters", "mad", "mse", "wall_s"}`` (MAD and MSE are test means).
+    """
+    import torch
+
+    job = check_job(job)
+    if job["method"] == "Stable MP":
+        raise ValueError("budget_curve trains the networks of NEURAL_METHODS, not Stable MP")
+    every = check_positive_int("every", every)
+    torch.set_num_threads(1)
+    dataset = job["dataset"]
+    train, _, tests, model = _job_setup(job)
+    curve = {"iters": [], "mad": [], "mse": []}
+
+    def evaluate(i, m, history):
+        scores = score_model(m, train, tests)
+        m.train()
+        curve["iters"].append(i)
+        curve["mad"].append(float(np.mean(scores["mad"])))
+        curve["mse"].append(float(np.mean(scores["mse"])))
+        return False
+
+    start = time.perf_counter()
+    fit(model, train, None, n_iters=job["n_iters"], seed=job["seed"],
+        shared_times=isinstance(model, CNEP), progress=False, callback=evaluate,
+        callback_every=every, restore_best=False, **recipe_for(dataset))
+    return {"job": job, **curve, "wall_s": time.perf_counter() - start}
+
+
+def _curve_worker(args) -> dict:
+    return budget_curve(*args)
+
+
+def budget_curves(jobs, every: int, processes: int = 2) -> list[dict]:
+    """:func:`budget_curve` for several jobs in one-thread worker processes."""
+    import multiprocessing as mp
+
+    jobs = [check_job(j) for j in jobs]
+    if not jobs:
+        raise ValueError("jobs is empty")
+    if processes <= 1 or len(jobs) == 1:
+        return [budget_curve(j, every) for j in jobs]
+    with mp.get_context("spawn").Pool(min(processes, len(jobs))) as pool:
+        return pool.map(_curve_worker, [(j, every) for j in jobs], chunksize=1)
+
+
+# -- many trainings -------------------------------------------------------------------------------
+def job_key(job: dict) -> str:
+    """A stable file name for a job's cached result."""
+    job = check_job(job)
+    text = json.dumps(job, sort_keys=True)
+    digest = hashlib.sha1(text.encode()).hexdigest()[:12]
+    k = f"K{job['n_experts']}_" if "n_experts" in job else ""
+    return f"{job['dataset']}_{job['method']}_{k}s{job['seed']}_{job['n_iters']}_{digest}"
+
+
+def _worker(args) -> dict:
+    import torch
+
+    job, cache_dir = args
+    torch.set_num_threads(1)
+    if cache_dir is not None:
+        path = Path(cache_dir) / f"{job_key(job)}.json"
+        if path.is_file():
+            return json.loads(path.read_text())
+    out = train_job(job)
+    if cache_dir is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".tmp")
+        tmp.write_text(json.dumps(out))
+        tmp.replace(path)
+    return out
+
+
+def run_grid(jobs, *, processes: int = 2, cache_dir: str | Path | None = CACHE_DIR,
+             progress: bool = True) -> list[dict]:
+    """Run :func:`train_job` for every job in ``processes`` one-thread worker processes.
+
+    Results come back in the order of ``jobs``.  With ``cache_dir`` (default
+    :data:`CACHE_DIR`; ``None`` disables it) each result is written to
+    ``<cache_dir>/<job_key>.json`` and read back instead of retrained next time.
+    """
+    import multiprocessing as mp
+
+    jobs = [check_job(j) for j in jobs]
+    if not jobs:
+        raise ValueError("jobs is empty")
+    processes = check_positive_int("processes", processes)
+    args = [(j, None if cache_dir is None else str(cache_dir)) for j in jobs]
+    results: list[dict | None] = [None] * len(jobs)
+    from tqdm.auto import tqdm
+
+    bar = tqdm(total=len(jobs), desc="trainings", unit="run", disable=not progress)
+    if processes == 1 or len(jobs) == 1:
+        for i, a in enumerate(args):
+            results[i] = _worker(a)
+            bar.update(1)
+    else:
+        with mp.get_context("spawn").Pool(min(processes, len(jobs))) as pool:
+            for i, res in enumerate(pool.imap(_worker, args, chunksize=1)):
+                results[i] = res
+                bar.update(1)
+    bar.close()
+    return results  # type: ignore[return-value]
+
+
+# -- the classical baselines ---------------------------------------------------------------------
+#: Validation via-point tests per data set for choosing baseline sizes.
+N_VAL_TESTS = 20
+#: Random initialisations of the GMM baselines (the best on validation is kept).
+CLASSICAL_METHODS = ("ProMP", "GMM-GMR", "GMR (time input)")
+
+
+def validation_tests(dataset: str, n_tests: int = N_VAL_TESTS):
+    """Via-point tests drawn like the test set's, on the validation split (seed 2)."""
+    return cnep_protocol.make_tests(dataset, n_tests, seed=2, split="val")
+
+
+#: Candidate sizes of the ``"small"`` sweep (the smoke profile); ``"full"`` uses the defaults.
+SMALL_SWEEP = {"ProMP": (8, 15, 30), "GMM-GMR": (1, 2, 4), "GMR (time input)": (4, 8)}
+
+
+def classical_baselines(dataset: str, *, methods=CLASSICAL_METHODS,
+                        sweep: str = "full") -> dict[str, dict]:
+    """ProMP, the author's GMM-GMR (a GMM over whole trajectories) and time-input GMR.
+
+    Each model's size (basis count, components) is chosen on :func:`validation_tests` among
+    the module defaults of :mod:`lfdbook.baselines.classical` (``sweep="full"``) or the few sizes of
+    :data:`SMALL_SWEEP` (``"small"``, for the smoke profile), then
+    the chosen model (fitted on the training split) is scored on the saved test set.  These
+    fits are deterministic, so each method has one "run".  Returns ``{method: run}`` with
+    ``mad``/``mse`` per test, ``examples``, ``size``, the sweep's ``candidates`` and ``val_mad``,
+    and ``wall_s``.
+    """
+    from lfdbook.baselines import classical as mb
+
+    unknown = set(methods) - set(CLASSICAL_METHODS)
+    if unknown:
+        raise ValueError(f"methods must be among {CLASSICAL_METHODS}, got {sorted(unknown)}")
+    if sweep not in ("full", "small"):
+        raise ValueError(f"sweep must be 'full' or 'small', got {sweep!r}")
+    train, val = cnep_protocol.cnep_dataset(dataset)
+    tests = cnep_protocol.tests_for(dataset)
+    val_tests = validation_tests(dataset)
+    small = sweep == "small"
+    sweeps = {
+        "ProMP": lambda: mb.select_promp_basis(
+            train, val, val_tests, **({"counts": SMALL_SWEEP["ProMP"]} if small else {})),
+        "GMM-GMR": lambda: mb.select_gmm_components(
+            train, val, val_tests, SMALL_SWEEP["GMM-GMR"] if small else None),
+        "GMR (time input)": lambda: mb.select_gmm_components(
+            train, val, val_tests, SMALL_SWEEP["GMR (time input)"] if small else None,
+            model_class=mb.TimeGMR),
+    }
+    out = {}
+    for method in methods:
+        start = time.perf_counter()
+        sweep = sweeps[method]()
+        res = protocols.evaluate_via_point_tests(sweep.model.predict, train, tests)
+        out[method] = {
+            "method": method, "dataset": dataset, "seed": 0, "size": int(sweep.best),
+            "candidates": np.asarray(sweep.candidates).tolist(),
+            "val_mad": np.asarray(sweep.val_mad).tolist(),
+            "mad": res["mad"].tolist(), "mse": res["mse"].tolist(),
+            "examples": [np.asarray(sweep.model.predict(t.obs_t, t.obs_y, train.t))[:, 0]
+                         .tolist() for t in tests[:N_EXAMPLES]],
+            "wall_s": time.perf_counter() - start}
+    return out
+
+
+# -- tables ---------------------------------------------------------------------------------------
+def select_runs(runs, method: str, dataset: str, n_experts: int | None = None) -> list[dict]:
+    """The runs of ``method`` on ``dataset`` (with ``n_experts`` experts, default K)."""
+    if n_experts is None:
+        n_experts = DEFAULT_EXPERTS.get(dataset)
+    out = []
+    for r in runs:
+        if r["method"] != method or r["dataset"] != dataset:
+            continue
+        if method.startswith("CNEP") and r.get("n_experts", DEFAULT_EXPERTS[dataset]) != n_experts:
+            continue
+        out.append(r)
+    return out
+
+
+def _moe_view(runs) -> list[dict]:
+    return [dict(r, mad=r["moe_mad"], mse=r["moe_mse"]) for r in runs]
+
+
+def _summarise(methods: dict[str, list[dict]], column: str, rows: list, table: list) -> None:
+    from lfdbook.results import ResultRow
+
+    for name, group in methods.items():
+        if not group:
+            continue
+        entry = {"method": name, "dataset": column, "n": len(group)}
+        for metric, field in (("nearest_demo_mad", "mad"), ("nearest_demo_mse", "mse")):
+            row = ResultRow.over_seeds(name, column, metric, [np.mean(r[field]) for r in group])
+            rows.append(row)
+            entry[field] = row.mean
+            entry[field + "_std"] = row.std
+            # the thesis' "±": the spread over the 50 tests (of the seed-averaged errors)
+            entry[field + "_test_std"] = float(np.mean([r[field] for r in group], axis=0).std())
+        table.append(entry)
+
+
+def _compare(methods, best: str, others) -> dict:
+    from lfdbook.chapters.pemp_from_scratch import compare_methods
+
+    if not methods.get(best):
+        return {}
+    a = [r["mad"] for r in methods[best]]
+    return {o: compare_methods(a, [r["mad"] for r in methods[o]])
+            for o in others if methods.get(o)}
+
+
+def table_4_1(runs, classical: dict[str, dict]) -> dict:
+    """Table 4.1 from the trained ``runs`` and ``classical = {dataset: classical_baselines()}``.
+
+    Returns ``{"rows": [ResultRow], "table": [dict], "tests": {dataset: {other: {...}}}}``:
+    mean ± std over seeds of the per-seed mean MAD (``nearest_demo_mad``, the thesis' number)
+    and MSE, a tidy table (with the spread over tests, the thesis' ±), and one-sided tests of
+    CNEP against every other method (:func:`lfdbook.chapters.pemp_from_scratch.compare_methods` on
+    MAD).
+    """
+    rows, table, tests = [], [], {}
+    for d in TABLE_4_1_SETS:
+        methods = {m: [classical[d][m]] for m in CLASSICAL_METHODS if m in classical.get(d, {})}
+        for m in ("CNMP", "Stable MP", "CNEP"):
+            methods[m] = select_runs(runs, m, d)
+        _summarise(methods, d, rows, table)
+        tests[d] = _compare(methods, "CNEP", [m for m in methods if m != "CNEP"])
+    return {"rows": rows, "table": table, "tests": tests}
+
+
+def table_4_2(runs) -> dict:
+    """Table 4.2: the loss ablations and the mixture read-out against CNEP (see table_4_1)."""
+    rows, table, tests = [], [], {}
+    for d in TABLE_4_1_SETS:
+        methods = {m: select_runs(runs, m, d) for m in ("CNEP-Uni", "CNEP-UnSpec", "CNEP-Rec")}
+        methods["CNEP-MoE"] = _moe_view(select_runs(runs, "CNEP", d))
+        methods["CNEP"] = select_runs(runs, "CNEP", d)
+        _summarise(methods, d, rows, table)
+        tests[d] = _compare(methods, "CNEP", [m for m in methods if m != "CNEP"])
+    return {"rows": rows, "table": table, "tests": tests}
+
+
+def table_4_3(runs) -> dict:
+    """Table 4.3: CNEP with 2, 4 and 8 experts on 2, 4 and 6 modes; tests of 4 and 8 vs 2."""
+    rows, table, tests = [], [], {}
+    for column, d in TABLE_4_3_SETS.items():
+        methods = {f"CNEP-{k}": select_runs(runs, "CNEP", d, k) for k in TABLE_4_3_EXPERTS}
+        _summarise(methods, column, rows, table)
+        tests[column] = {f"CNEP-{k} vs CNEP-2": _compare(methods, f"CNEP-{k}", ["CNEP-2"])
+                         .get("CNEP-2") for k in (4, 8) if methods.get(f"CNEP-{k}")}
+    return {"rows": rows, "table": table, "tests": tests}
+
+
+# -- profiles and the jobs of each table -----------------------------------------------------------
+#: Budgets per profile: network iterations, Stable MP iterations, seeds, and whether the tables
+#: use every data set.  ``full`` is what ``results/`` holds.  ``quick`` runs every step in a
+#: few minutes, at a budget where the networks have not learned the sets yet (4000 iterations:
+#: bimodal CNEP 0.56, CNMP 0.35); the effects need ``full`` (the regression test shows the
+#: bimodal one at 15k).  ``smoke`` only runs every cell.
+CNEP_PROFILES = {
+    "smoke": {"n_iters": 150, "stable_iters": 60, "seeds": (0,), "processes": 1,
+              "sets_4_2": ("multimodal",), "sets_4_3": ("6_modes",), "sweep": "small"},
+    "quick": {"n_iters": 4000, "stable_iters": 800, "seeds": (0,), "processes": 2,
+              "sets_4_2": ("multimodal",), "sets_4_3": ("6_modes",), "sweep": "small"},
+    "full": {"n_iters": 30000, "stable_iters": STABLE_MP_ITERS, "seeds": (0, 1, 2),
+             "processes": 2, "sets_4_2": ("unimodal", "bimodal", "multimodal"),
+             "sets_4_3": ("2_modes", "4_modes", "6_modes"), "sweep": "full"},
+}
+TABLE_4_1_SETS = ("unimodal", "bimodal", "multimodal")
+#: Table 4.3's columns: its 4-mode set is the multimodal set of Tables 4.1/4.2 (same data and
+#: tests), so those trainings are shared.
+TABLE_4_3_SETS = {"2_modes": "modes_2", "4_modes": "multimodal", "6_modes": "modes_6"}
+TABLE_4_3_EXPERTS = (2, 4, 8)
+
+
+def profile_settings(profile: str) -> dict:
+    """A copy of :data:`CNEP_PROFILES` for ``profile`` (ValueError for an unknown one)."""
+    return dict(CNEP_PROFILES[get_profile(profile).name])
+
+
+def table_jobs(table: str, profile: str) -> list[dict]:
+    """The trainings behind ``table`` (``"4.1"``, ``"4.2"`` or ``"4.3"``) under ``profile``."""
+    p = profile_settings(profile)
+    jobs = []
+    for seed in p["seeds"]:
+        if table == "4.1":
+            for d in TABLE_4_1_SETS:
+                for m in ("CNEP", "CNMP"):
+                    jobs.append({"method": m, "dataset": d, "n_iters": p["n_iters"],
+                                 "seed": seed})
+                jobs.append({"method": "Stable MP", "dataset": d, "n_iters": p["stable_iters"],
+                             "seed": seed})
+        elif table == "4.2":
+            for d in p["sets_4_2"]:
+                for m in VARIANT_WEIGHTS:
+                    jobs.append({"method": m, "dataset": d, "n_iters": p["n_iters"],
+                                 "seed": seed})
+        elif table == "4.3":
+            for d in (TABLE_4_3_SETS[c] for c in p["sets_4_3"]):
+                for k in TABLE_4_3_EXPERTS:
+                    job = {"method": "CNEP", "dataset": d, "n_iters": p["n_iters"], "seed": seed}
+                    if k != DEFAULT_EXPERTS[d]:
+                        job["n_experts"] = k  # the default K is the Table 4.1 job itself
+                    jobs.append(job)
+        else:
+            raise ValueError(f"table must be '4.1', '4.2' or '4.3', got {table!r}")
+    return jobs
+
+
+def all_jobs(profile: str) -> list[dict]:
+    """Every distinct training of the chapter under ``profile``, Table 4.1's first."""
+    seen, out = set(), []
+    for table in ("4.1", "4.2", "4.3"):
+        for job in table_jobs(table, profile):
+            key = job_key(job)
+            if key not in seen:
+                seen.add(key)
+                out.append(job)
+    return out
+
+
+def main(argv=None) -> int:
+    """``python -m lfdbook.chapters.cnep_benchmarks --profile full``: run (or resume) every
+    training."""
+    import argparse
+
+    parser = argparse.ArgumentParser(description=main.__doc__)
+    parser.add_argument("--profile", default="quick")
+    parser.add_argument("--processes", type=int, default=2)
+    parser.add_argument("--budget", type=int, default=0,
+                        help="instead: CNEP and CNMP budget curves on the multimodal set, "
+                             "this many iterations, written to results/curves/cnep_budget.json")
+    args = parser.parse_args(argv)
+    if args.budget:
+        return _budget_main(args.budget)
+    jobs = all_jobs(args.profile)
+    start = time.perf_counter()
+    print(f"{len(jobs)} trainings ({args.profile}); cache {CACHE_DIR}", flush=True)
+    run_grid(jobs, processes=args.processes)
+    print(f"done in {time.perf_counter() - start:.1f} s", flush=True)
+    return 0
+
+
+#: Where the budget study's curves are saved.
+BUDGET_PATH = paths.RESULTS_DIR / "curves" / "cnep_budget.json"
+
+
+def _budget_main(n_iters: int) -> int:
+    jobs = [{"method": m, "dataset": "multimodal", "n_iters": n_iters, "seed": 0}
+            for m in ("CNEP", "CNMP")]
+    start = time.perf_counter()
+    curves = budget_curves(jobs, every=max(1, n_iters // 20))
+    BUDGET_PATH.parent.mkdir(parents=True, exist_ok=True)
+    BUDGET_PATH.write_text(json.dumps({"command": f"python -m lfdbook.chapters.cnep_benchmarks "
+                                                  f"--budget {n_iters}",
+                                       "wall_s": time.perf_counter() - start,
+                                       "curves": curves}, indent=1) + "\n")
+    for c in curves:
+        print(c["job"]["method"], [round(v, 4) for v in c["mad"]])
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
