@@ -1,11 +1,13 @@
 """House rules for notebook sources, and the checks that enforce them."""
 
 import json
+import shutil
 
 import nbformat
 import pytest
 
 from lfdbook.book import harness
+from lfdbook.paths import REPO_ROOT
 
 NOTEBOOKS = harness.discover_notebooks()
 
@@ -75,7 +77,7 @@ def test_tracked_ipynb_files_sees_a_new_untracked_notebook(tmp_path):
     assert [p.name for p in found] == ["a.ipynb"]
 
 
-def test_execution_error_names_notebook_and_cell(tmp_path, monkeypatch):
+def test_execution_error_names_notebook_and_cell(tmp_path):
     src = tmp_path / "broken.py"
     src.write_text(
         "# ---\n# jupyter:\n#   kernelspec:\n#     display_name: Python 3\n"
@@ -83,7 +85,6 @@ def test_execution_error_names_notebook_and_cell(tmp_path, monkeypatch):
         '# %% tags=["parameters"]\nPROFILE = "quick"\nSEED = 0\n\n'
         "# %%\nx = 1\n\n# %%\nraise ValueError('deliberate failure')\n"
     )
-    monkeypatch.setattr(harness, "PACKAGE_DIR", tmp_path)  # keep the fingerprint cheap
     with pytest.raises(harness.NotebookExecutionError) as info:
         harness.execute_notebook(src, "smoke", build_dir=tmp_path / "build")
     msg = str(info.value)
@@ -92,14 +93,13 @@ def test_execution_error_names_notebook_and_cell(tmp_path, monkeypatch):
     assert "cell 3" in msg  # markdown-free source: header, parameters, injected, x=1, raise
 
 
-def test_unchanged_notebooks_are_not_re_executed(tmp_path, monkeypatch):
+def test_unchanged_notebooks_are_not_re_executed(tmp_path):
     src = tmp_path / "tiny.py"
     src.write_text(
         "# ---\n# jupyter:\n#   kernelspec:\n#     display_name: Python 3\n"
         "#     language: python\n#     name: python3\n# ---\n\n"
         '# %% tags=["parameters"]\nPROFILE = "quick"\nSEED = 0\n\n# %%\nprint(PROFILE)\n'
     )
-    monkeypatch.setattr(harness, "PACKAGE_DIR", tmp_path)
     first = harness.execute_notebook(src, "smoke", build_dir=tmp_path / "b")
     second = harness.execute_notebook(src, "smoke", build_dir=tmp_path / "b")
     src.write_text(src.read_text() + "\n# %%\nprint('changed')\n")
@@ -108,3 +108,34 @@ def test_unchanged_notebooks_are_not_re_executed(tmp_path, monkeypatch):
     assert first.output == tmp_path / "b" / "executed" / "smoke" / "tiny.ipynb"
     meta = nbformat.read(str(third.output), as_version=4).metadata["lfdbook"]
     assert meta["profile"] == "smoke" and meta["wall_time_s"] > 0
+
+
+def _package_copy(tmp_path):
+    """A copy of the package, notebooks and lock files to edit without touching the clone."""
+    root = tmp_path / "clone"
+    for name in ("lfdbook", "notebooks"):
+        shutil.copytree(REPO_ROOT / name, root / name,
+                        ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+    for name in ("environment.lock", "environment.nodeps.lock"):
+        shutil.copy(REPO_ROOT / name, root / name)
+    return root
+
+
+def test_fingerprint_covers_only_the_modules_a_notebook_imports(tmp_path):
+    root = _package_copy(tmp_path)
+    nav_nb = root / "notebooks" / "03a_nav_world.py"
+    pemp_nb = root / "notebooks" / "05a_pemp_from_scratch.py"
+    modules = harness.notebook_modules(nav_nb, root)
+    assert "lfdbook.nav.sfm" in modules and "lfdbook" in modules and "lfdbook.nav" in modules
+    assert not any(m.startswith("lfdbook.nav") for m in harness.notebook_modules(pemp_nb, root))
+    before = {nb: harness.fingerprint(nb, "smoke", root=root) for nb in (nav_nb, pemp_nb)}
+    sfm = root / "lfdbook" / "nav" / "sfm.py"
+    sfm.write_text(sfm.read_text() + "\n# an edit\n")
+    after = {nb: harness.fingerprint(nb, "smoke", root=root) for nb in (nav_nb, pemp_nb)}
+    assert after[nav_nb] != before[nav_nb]
+    assert after[pemp_nb] == before[pemp_nb]
+    init = root / "lfdbook" / "__init__.py"  # every notebook loads the package itself
+    init.write_text(init.read_text() + "\n# an edit\n")
+    assert harness.fingerprint(pemp_nb, "smoke", root=root) != before[pemp_nb]
+    assert harness.fingerprint(pemp_nb, "quick", root=root) != harness.fingerprint(
+        pemp_nb, "smoke", root=root)

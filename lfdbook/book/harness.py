@@ -9,8 +9,9 @@ the same way everywhere::
     checks, no execution
 
 Executed notebooks go to ``build/executed/<profile>/`` (never into ``notebooks/``).  A notebook is
-re-executed only when its *fingerprint* changed: a hash of its source, the ``lfdbook`` package
-sources, ``environment.lock`` and the profile.
+re-executed only when its *fingerprint* changed: a hash of its source, the source of the
+``lfdbook`` modules it imports (directly or through other modules), ``environment.lock`` and the
+profile.
 """
 
 from __future__ import annotations
@@ -27,13 +28,12 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from lfdbook import headless
+from lfdbook import headless, sources
 from lfdbook.paths import BUILD_DIR, REPO_ROOT, RESULTS_DIR
 from lfdbook.profiles import DEFAULT_PROFILE, get_profile
 
 NOTEBOOK_DIR = REPO_ROOT / "notebooks"
 BOOK_DIR = REPO_ROOT / "book"
-PACKAGE_DIR = REPO_ROOT / "lfdbook"
 #: Where ``make`` unpacks the npm ``mathjax`` package (see the Makefile).
 MATHJAX_DIR = REPO_ROOT / ".cache" / "mathjax" / "es5"
 
@@ -136,16 +136,34 @@ def tracked_ipynb_files(root: Path = REPO_ROOT) -> list[Path]:
 
 
 # -- execution ------------------------------------------------------------------------------
-def fingerprint(source: Path, profile: str) -> str:
-    """Hash of what a notebook's executed output depends on."""
+def notebook_modules(source: Path, root: Path = REPO_ROOT) -> list[str] | None:
+    """The ``lfdbook`` modules a notebook source loads: those its code imports and, transitively,
+    theirs (see :mod:`lfdbook.sources`); ``None`` when the source does not parse as Python."""
+    try:
+        direct = sources.imports_in_source(Path(source).read_text(), root=root)
+    except SyntaxError:
+        return None
+    return sources.transitive_modules(direct | {sources.PACKAGE}, root)
+
+
+def fingerprint(source: Path, profile: str, *, root: Path = REPO_ROOT) -> str:
+    """Hash of what a notebook's executed output depends on: the profile, the notebook source,
+    the source of the ``lfdbook`` modules it imports (transitively) and the lock files.  A source
+    that does not parse falls back to every package file."""
     h = hashlib.sha256()
     h.update(profile.encode())
     h.update(Path(source).read_bytes())
-    for path in sorted(PACKAGE_DIR.rglob("*.py")):
-        h.update(str(path.relative_to(PACKAGE_DIR)).encode())
+    modules = notebook_modules(source, root)
+    if modules is None:
+        package = Path(root) / sources.PACKAGE
+        files = sorted(package.rglob("*.py"))
+    else:
+        files = [sources.module_path(m, root) for m in modules]
+    for path in files:
+        h.update(path.relative_to(root).as_posix().encode())
         h.update(path.read_bytes())
     for name in ("environment.lock", "environment.nodeps.lock"):
-        lock = REPO_ROOT / name
+        lock = Path(root) / name
         if lock.exists():
             h.update(lock.read_bytes())
     return h.hexdigest()
