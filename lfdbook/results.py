@@ -13,26 +13,52 @@ One file per thesis table or figure, written by the code that produced the numbe
       ],
       "versions": {"python": "3.11.7", "torch": "2.13.0+cpu", ...},
       "wall_time_s": 812.4,
-      "command": "make reproduce NOTEBOOKS=04b_cnep_benchmarks",
-      "created": "2026-12-13T21:40:00+00:00"
+      "command": "make reproduce NOTEBOOKS=04b_cnep_benchmarks",   # a note for the reader
+      "created": "2026-12-13T21:40:00+00:00",
+      "provenance": {                       # which code made the numbers (see provenance())
+        "commit": "b56fd26...", "dirty": false,
+        "package_digest": "<sha256 over lfdbook/**/*.py>",
+        "notebook": "04b_cnep_benchmarks.py", "parameters": {"PROFILE": "full"},
+        "argv": ["python", "-m", "lfdbook.book.harness", "execute", "--profile", "full"]
+      }
     }
 
 ``mean``/``std`` are over the ``n`` independent repetitions (usually training seeds); a
 qualitative thesis claim is stored as ``metric="claim"`` with ``mean`` 1.0 (holds) or 0.0.
+``command`` is the human note of how to reproduce the file; ``provenance`` is recorded
+automatically.  Files written before provenance was recorded lack it and still load
+(``provenance`` is then ``None``).
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
 import platform
+import subprocess
+import sys
 from dataclasses import asdict, dataclass, field
 from datetime import UTC, datetime
 from importlib import metadata
 from pathlib import Path
 
+from lfdbook.paths import REPO_ROOT
 from lfdbook.profiles import get_profile
 from lfdbook.seeding import check_seed
+from lfdbook.sources import package_digest
+
+__all__ = [
+    "COMMAND_ENV", "NOTEBOOK_ENV", "PARAMETERS_ENV", "SCHEMA", "TRACKED_PACKAGES",
+    "ExperimentResult", "ResultRow", "git_state", "package_versions", "provenance",
+]
+
+#: Environment variables through which the harness tells a notebook's kernel how it was run:
+#: the papermill parameters (JSON object), the harness' own command line (JSON list) and the
+#: notebook's file name.
+PARAMETERS_ENV = "LFDBOOK_PARAMETERS"
+COMMAND_ENV = "LFDBOOK_COMMAND"
+NOTEBOOK_ENV = "LFDBOOK_NOTEBOOK"
 
 SCHEMA = "lfdbook.results/1"
 
@@ -96,6 +122,7 @@ class ExperimentResult:
     versions: dict[str, str] = field(default_factory=lambda: package_versions())
     created: str = field(default_factory=lambda: datetime.now(UTC).isoformat(timespec="seconds"))
     schema: str = SCHEMA
+    provenance: dict | None = field(default_factory=lambda: provenance())
 
     def __post_init__(self):
         if not isinstance(self.experiment, str) or not self.experiment.isidentifier():
@@ -119,6 +146,8 @@ class ExperimentResult:
             raise ValueError("command must say how the result was produced")
         if self.schema != SCHEMA:
             raise ValueError(f"unsupported results schema {self.schema!r}, expected {SCHEMA!r}")
+        if self.provenance is not None and not isinstance(self.provenance, dict):
+            raise TypeError(f"provenance must be a dict or None, got {self.provenance!r}")
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -142,6 +171,8 @@ class ExperimentResult:
         if not isinstance(data, dict):
             raise ValueError(f"{path}: expected a JSON object at the top level")
         expected = {f for f in cls.__dataclass_fields__}
+        data = dict(data)
+        data.setdefault("provenance", None)  # written before provenance was recorded
         missing, unknown = expected - data.keys(), data.keys() - expected
         if missing or unknown:
             raise ValueError(
@@ -162,3 +193,45 @@ def package_versions(packages=TRACKED_PACKAGES) -> dict[str, str]:
         except metadata.PackageNotFoundError:
             continue
     return versions
+
+
+def git_state(root: str | Path = REPO_ROOT) -> tuple[str | None, bool | None]:
+    """The commit checked out at ``root`` and whether the tree differs from it (untracked files
+    that git does not ignore count); ``(None, None)`` outside a git checkout or without git."""
+    try:
+        run = dict(cwd=root, capture_output=True, text=True, check=True, timeout=30)
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], **run).stdout.strip()
+        status = subprocess.run(["git", "status", "--porcelain"], **run).stdout
+    except (OSError, subprocess.SubprocessError):
+        return None, None
+    return commit or None, bool(status.strip())
+
+
+def _json_env(name: str):
+    raw = os.environ.get(name)
+    if not raw:
+        return None
+    try:
+        return json.loads(raw)
+    except json.JSONDecodeError:
+        return raw
+
+
+def provenance(root: str | Path = REPO_ROOT) -> dict:
+    """Which code made a result: the git commit and dirty flag of ``root``, a digest of the
+    package source (:func:`lfdbook.sources.package_digest`), and how it was run.
+
+    Inside a notebook executed by the harness, ``parameters`` are the papermill parameters and
+    ``argv`` the harness' command line (passed through :data:`PARAMETERS_ENV`,
+    :data:`COMMAND_ENV` and :data:`NOTEBOOK_ENV`); elsewhere ``argv`` is ``sys.argv``.
+    """
+    commit, dirty = git_state(root)
+    argv = _json_env(COMMAND_ENV)
+    return {
+        "commit": commit,
+        "dirty": dirty,
+        "package_digest": package_digest(root),
+        "notebook": os.environ.get(NOTEBOOK_ENV) or None,
+        "parameters": _json_env(PARAMETERS_ENV),
+        "argv": argv if argv is not None else list(sys.argv),
+    }

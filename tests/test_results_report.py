@@ -1,9 +1,12 @@
 import json
+import subprocess
 
 import pytest
 
+from lfdbook import results
 from lfdbook.book import report
 from lfdbook.book.targets import TARGETS, Target
+from lfdbook.paths import RESULTS_DIR
 from lfdbook.results import SCHEMA, ExperimentResult, ResultRow
 
 
@@ -22,7 +25,7 @@ def test_round_trip(tmp_path):
     data = json.loads(path.read_text())
     assert data["schema"] == SCHEMA and set(data) == {
         "schema", "experiment", "profile", "seeds", "rows", "versions", "wall_time_s",
-        "command", "created"}
+        "command", "created", "provenance"}
     assert "numpy" in data["versions"] and "python" in data["versions"]
     back = ExperimentResult.load(path)
     assert back.rows == res.rows and back.seeds == [0, 1, 2]
@@ -149,3 +152,56 @@ def test_beyond_studies_get_their_own_section_with_the_verdict_from_their_rows()
     assert "`helped`" not in pe  # the verdict row is read, not listed
     assert "Verdict: PE-CNEP **did not help**." in beyond.split("### How many experts?")[1]
     assert "Further results (no thesis target)" not in page
+
+
+def _git(root, *args):
+    subprocess.run(["git", "-c", "user.name=t", "-c", "user.email=t@example.org", *args],
+                   cwd=root, check=True, capture_output=True)
+
+
+def test_a_result_records_the_commit_dirty_flag_and_package_digest(tmp_path, monkeypatch):
+    (tmp_path / "lfdbook").mkdir()
+    module = tmp_path / "lfdbook" / "m.py"
+    module.write_text("X = 1\n")
+    _git(tmp_path, "init", "-q")
+    _git(tmp_path, "add", "-A")
+    _git(tmp_path, "commit", "-qm", "first")
+    head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=tmp_path, capture_output=True,
+                          text=True, check=True).stdout.strip()
+    monkeypatch.setenv(results.PARAMETERS_ENV, '{"PROFILE": "smoke", "SEED": 3}')
+    monkeypatch.setenv(results.COMMAND_ENV, '["python", "-m", "lfdbook.book.harness"]')
+    monkeypatch.setenv(results.NOTEBOOK_ENV, "04b_cnep_benchmarks.py")
+    clean = results.provenance(tmp_path)
+    assert clean["commit"] == head and clean["dirty"] is False
+    assert clean["parameters"] == {"PROFILE": "smoke", "SEED": 3}
+    assert clean["argv"] == ["python", "-m", "lfdbook.book.harness"]
+    assert clean["notebook"] == "04b_cnep_benchmarks.py"
+    module.write_text("X = 2\n")
+    dirty = results.provenance(tmp_path)
+    assert dirty["commit"] == head and dirty["dirty"] is True
+    assert dirty["package_digest"] != clean["package_digest"]
+    path = _result(provenance=dirty).save(tmp_path / "out")
+    assert ExperimentResult.load(path).provenance == dirty
+
+
+def test_provenance_outside_git_and_outside_the_harness(tmp_path, monkeypatch):
+    for name in (results.PARAMETERS_ENV, results.COMMAND_ENV, results.NOTEBOOK_ENV):
+        monkeypatch.delenv(name, raising=False)
+    monkeypatch.setenv("GIT_CEILING_DIRECTORIES", str(tmp_path))
+    (tmp_path / "lfdbook").mkdir()
+    record = results.provenance(tmp_path)
+    assert record["commit"] is None and record["dirty"] is None
+    assert record["parameters"] is None and record["notebook"] is None
+    assert isinstance(record["argv"], list) and record["argv"]
+    assert len(record["package_digest"]) == 64
+
+
+def test_a_new_result_carries_provenance_and_old_files_still_load(tmp_path):
+    data = _result().to_dict()
+    assert len(data["provenance"]["package_digest"]) == 64
+    del data["provenance"]  # a file written before provenance was recorded
+    path = tmp_path / "table_4_1.json"
+    path.write_text(json.dumps(data))
+    assert ExperimentResult.load(path).provenance is None
+    for committed in sorted(RESULTS_DIR.glob("*.json")):
+        ExperimentResult.load(committed)

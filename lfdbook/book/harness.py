@@ -28,7 +28,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from lfdbook import headless, sources
+from lfdbook import headless, results, sources
 from lfdbook.paths import BUILD_DIR, REPO_ROOT, RESULTS_DIR
 from lfdbook.profiles import DEFAULT_PROFILE, get_profile
 
@@ -229,6 +229,10 @@ def execute_notebook(
     stamp.unlink(missing_ok=True)
     old_env = dict(os.environ)
     os.environ.update(headless.kernel_env())
+    # what lfdbook.results.provenance() records in every results file the notebook writes
+    os.environ[results.PARAMETERS_ENV] = json.dumps(params, sort_keys=True)
+    os.environ[results.COMMAND_ENV] = json.dumps(list(sys.argv))
+    os.environ[results.NOTEBOOK_ENV] = source.name
     start = time.perf_counter()
     try:
         papermill.execute_notebook(
