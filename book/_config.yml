@@ -33,7 +33,18 @@ parse:
     - deflist
 
 sphinx:
+  # The API reference (api/, written by lfdbook/book/api.py when the book is staged) is filled
+  # from the numpydoc docstrings; napoleon reads numpydoc sections and ships with Sphinx.
+  extra_extensions:
+    - sphinx.ext.autodoc
+    - sphinx.ext.autosummary
+    - sphinx.ext.napoleon
   config:
+    autosummary_generate: false
+    autodoc_member_order: bysource
+    autodoc_typehints: description
+    napoleon_google_docstring: false
+    napoleon_numpy_docstring: true
     # Static files live in _assets/, published under _static/.  The book deliberately has no
     # _static/ folder: Jupyter Book would add every .js file found there (all of MathJax) to
     # every page.  The harness copies a local MathJax into _assets/mathjax/ of the stage, so

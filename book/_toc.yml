@@ -50,3 +50,16 @@ parts:
   - caption: Results
     chapters:
       - file: report
+  - caption: API reference
+    chapters:
+      - file: api/index
+        sections:
+          - file: api/models
+          - file: api/training
+          - file: api/data
+          - file: api/evaluation
+          - file: api/baselines
+          - file: api/control
+          - file: api/sim
+          - file: api/nav
+          - file: api/plumbing

@@ -17,6 +17,8 @@ from __future__ import annotations
 import os
 from collections.abc import Mapping
 
+__all__ = ["apply_defaults", "kernel_env", "script_env"]
+
 #: Defaults that hold everywhere (scripts, tests and kernels).
 COMMON_DEFAULTS: dict[str, str] = {
     "MUJOCO_GL": "egl",

@@ -17,6 +17,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TypeVar
 
+__all__ = ["DEFAULT_PROFILE", "PROFILES", "Profile", "by_profile", "get_profile"]
+
 T = TypeVar("T")
 
 

@@ -8,6 +8,8 @@ import random
 
 import numpy as np
 
+__all__ = ["check_seed", "seed_everything"]
+
 
 def check_seed(seed: object) -> int:
     """Validate ``seed``: a non-negative integer below 2**32 (what NumPy and PyTorch accept)."""

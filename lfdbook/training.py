@@ -35,6 +35,10 @@ from lfdbook.models.registry import build_model
 from lfdbook.seeding import check_seed
 from lfdbook.validation import check_positive_float, check_positive_int
 
+__all__ = [
+    "ContextTargetSampler", "History", "cosine_schedule", "fit", "load_model", "save_checkpoint",
+]
+
 
 class ContextTargetSampler:
     """Draws :class:`~lfdbook.models.cnp.Batch` es from a :class:`Demonstrations` set (see the

@@ -93,6 +93,11 @@ from lfdbook.data.demonstrations import Demonstrations
 from lfdbook.evaluation.protocols import ViaPointTest, evaluate_via_point_tests
 from lfdbook.validation import as_array, check_positive_float, check_positive_int
 
+__all__ = [
+    "PROMP_BASIS_COUNTS", "ProMPBaseline", "TimeGMR", "TrajectoryGMM", "ValidationSweep", "fit_gmm",
+    "interpolation_matrix", "mean_pairwise_distance", "select_gmm_components", "select_promp_basis",
+]
+
 #: Candidate basis counts per dimension for :func:`select_promp_basis`: the thesis author's range
 #: (8 to 30) in roughly geometric steps, dense where smooth few-cycle trajectories need it.
 PROMP_BASIS_COUNTS = (8, 10, 12, 15, 20, 25, 30)

@@ -50,6 +50,11 @@ from lfdbook.data.demonstrations import Demonstrations
 from lfdbook.data.periodic import PeriodicTests, score_periodic_tests
 from lfdbook.validation import check_positive_float, check_positive_int
 
+__all__ = [
+    "DEFAULT_COUNTS", "BasisSweep", "ContextualProMP", "check_obs_var", "condition_weight_gaussian",
+    "oracle_best_on", "rbf_basis", "select_basis_count", "sweep_basis_counts",
+]
+
 #: The 30 basis counts of thesis Section 5.3: ``np.linspace(5, 50, 30).round()``.
 DEFAULT_COUNTS = tuple(int(k) for k in np.linspace(5, 50, 30).round())
 

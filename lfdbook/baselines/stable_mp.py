@@ -115,6 +115,8 @@ from lfdbook.data.demonstrations import Demonstrations
 from lfdbook.seeding import check_seed
 from lfdbook.validation import as_array, check_positive_float, check_positive_int
 
+__all__ = ["StableMP"]
+
 
 def _mlp(n_in: int, width: int, n_hidden: int, n_out: int) -> nn.Sequential:
     """``n_hidden`` hidden layers ``Linear -> LayerNorm -> GELU`` and a linear output layer."""

@@ -301,9 +301,10 @@ def stage_book(profile: str, *, build_dir: Path = BUILD_DIR) -> Path:
     """Assemble the book sources for ``profile`` in ``build/site/<profile>/``.
 
     The stage holds ``book/`` itself, the executed notebooks under ``executed/``, the generated
-    reproduction report and the local MathJax copy.
+    reproduction report, the API reference pages (``api/<layer>.md``, from each module's
+    ``__all__``; see :mod:`lfdbook.book.api`) and the local MathJax copy.
     """
-    from lfdbook.book import report
+    from lfdbook.book import api, report
 
     prof = get_profile(profile)
     stage = Path(build_dir) / "site" / prof.name
@@ -312,6 +313,7 @@ def stage_book(profile: str, *, build_dir: Path = BUILD_DIR) -> Path:
     _sync_tree(executed_dir(prof.name, build_dir), stage / "executed")
     for junk in (stage / "executed").glob("*.fingerprint"):
         junk.unlink()
+    api.write_pages(stage / "api")
     text = report.render_markdown(report.load_results(RESULTS_DIR))
     page = stage / "report.md"
     if not page.exists() or page.read_text() != text:

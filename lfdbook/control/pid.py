@@ -28,6 +28,8 @@ from lfdbook.validation import (
     check_unit_interval,
 )
 
+__all__ = ["pid_track", "pid_via_points", "via_point_reference"]
+
 
 def _traj(name, x):
     a = as_tensor(name, x, ndim=(1, 2), dtype=torch.float64).numpy()

@@ -23,6 +23,8 @@ import torch
 from lfdbook.seeding import check_seed
 from lfdbook.validation import as_tensor, check_unit_interval
 
+__all__ = ["Demonstrations", "Normaliser"]
+
 
 @dataclass(frozen=True)
 class Normaliser:

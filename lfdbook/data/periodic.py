@@ -40,6 +40,11 @@ import numpy as np
 from lfdbook.data.demonstrations import Demonstrations
 from lfdbook.validation import check_positive_float, check_positive_int
 
+__all__ = [
+    "PeriodicScores", "PeriodicTests", "complex_cycle", "complex_periodic_set", "periodic_tests",
+    "score_periodic_tests", "simple_cycle", "simple_periodic_set",
+]
+
 #: Amplitude ``A`` of both sets.
 PERIODIC_AMPLITUDE = 0.98
 

@@ -29,6 +29,13 @@ import numpy as np
 from lfdbook.data.demonstrations import Demonstrations
 from lfdbook.validation import as_array, check_positive_float, check_positive_int
 
+__all__ = [
+    "MULTIMODAL_MODES", "PROMP_TOY_WEIGHTS", "bimodal_mode_means", "bimodal_sinusoids",
+    "intersecting_mode_means", "intersecting_trajectories", "multimodal_mode_means",
+    "multimodal_sinusoids", "two_demo_bimodal", "two_demo_bimodal_mode_means", "unimodal_promp_toy",
+    "unimodal_promp_toy_mode_means",
+]
+
 #: (amplitude, cycles over [0, 1], phase) of the two bimodal modes.
 BIMODAL_MODES = ((1.5, 1.0, 0.0), (1.0, 2.5, np.pi / 2))
 

@@ -58,6 +58,13 @@ from lfdbook.evaluation.protocols import ViaPointTest, close_mode_steps, via_poi
 from lfdbook.seeding import check_seed
 from lfdbook.validation import check_positive_int
 
+__all__ = [
+    "CLOSE_THRESHOLD", "CNEP_DATASETS", "DATA_DIR", "N_TESTS", "VAL_FRACTION", "CNEPDataset",
+    "check_saved_tests", "close_mode_pairs", "cnep_dataset", "dataset_spec",
+    "draw_close_mode_tests", "load_tests", "make_tests", "save_tests", "tests_equal", "tests_for",
+    "tests_path", "write_all_tests",
+]
+
 #: Where the saved tests live (the repository's ``data/cnep``).
 DATA_DIR = paths.DATA_DIR / "cnep"
 

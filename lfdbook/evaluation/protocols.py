@@ -18,6 +18,11 @@ import numpy as np
 from lfdbook.data.demonstrations import Demonstrations
 from lfdbook.validation import check_positive_float, check_positive_int
 
+__all__ = [
+    "ViaPointTest", "close_mode_steps", "evaluate_via_point_tests", "nearest_demo",
+    "routing_accuracy", "via_point_tests",
+]
+
 
 @dataclass(frozen=True)
 class ViaPointTest:

@@ -35,6 +35,11 @@ from torch import nn
 from lfdbook.models.cnp import Batch, ConditionalCore, Prediction, gaussian_nll, masked_target_mean
 from lfdbook.validation import check_positive_float, check_positive_int, check_widths
 
+__all__ = [
+    "CNEP", "ExpertMLP", "LossWeights", "batch_entropy", "cnep_loss", "expert_usage",
+    "gate_information", "gate_weighted_nll", "individual_entropy", "rescaled_weights",
+]
+
 #: The thesis author's loss coefficients (found by a sweep for K = 2).
 AUTHOR_COEFFICIENTS = (16.81, 10.672, 7.553)
 

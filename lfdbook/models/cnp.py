@@ -37,6 +37,11 @@ from lfdbook.validation import (
     check_widths,
 )
 
+__all__ = [
+    "CNMP", "FFNN", "Batch", "ConditionalCore", "Prediction", "beta_nll", "gaussian_nll",
+    "masked_mean", "masked_target_mean", "mlp",
+]
+
 LOG_2PI = float(np.log(2 * np.pi))
 
 

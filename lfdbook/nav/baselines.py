@@ -15,6 +15,8 @@ import numpy as np
 from lfdbook.nav.planners import AStarElasticBandsController
 from lfdbook.nav.world import SocialNavEnv
 
+__all__ = ["AStarElasticBands"]
+
 
 class AStarElasticBands:
     """A* on an occupancy grid (pedestrians inflated) followed by an Elastic Band, for ``env``.

@@ -36,6 +36,12 @@ import numpy as np
 from lfdbook.seeding import check_seed
 from lfdbook.validation import check_positive_int
 
+__all__ = [
+    "ENV_ID", "NAIL_QPOS", "N_ACTIONS", "N_STEPS", "STRIKES", "DemoSet", "ExpertParams", "Rollout",
+    "context_of", "expert_rollout", "expert_targets", "make_env", "nail_height_of",
+    "record_demonstrations", "reset", "rollout", "targets_to_actions",
+]
+
 ENV_ID = "AdroitHandHammer-v1"
 N_STEPS = 200
 N_ACTIONS = 26

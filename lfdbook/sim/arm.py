@@ -13,6 +13,11 @@ from __future__ import annotations
 
 import numpy as np
 
+__all__ = [
+    "LINK_LENGTHS", "SHOULDER", "forward_kinematics", "inverse_kinematics", "planar_arm_model",
+    "track_joint_trajectory",
+]
+
 #: Link lengths (m) and the shoulder position (x0, z0) of :data:`PLANAR_ARM_XML`.
 LINK_LENGTHS = (0.35, 0.30)
 SHOULDER = (0.0, 0.25)

@@ -35,6 +35,12 @@ from pathlib import Path
 
 import numpy as np
 
+__all__ = [
+    "ARM_JOINTS", "FINGER_JOINTS", "GRIP_SITE", "LEFT_JOINTS", "LEFT_PARK", "QUAT_DOWN", "Q_READY",
+    "TABLE_TOP", "Baxter", "IKResult", "assets_dir", "bare", "base_spec", "quat_angle",
+    "quat_normalise",
+]
+
 ROBOSUITE_VERSION = "1.5.2"
 
 #: The right arm's joints, shoulder to wrist, in the order of every joint vector here.

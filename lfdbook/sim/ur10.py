@@ -36,6 +36,13 @@ import numpy as np
 
 from lfdbook.validation import check_positive_int
 
+__all__ = [
+    "ARM_JOINTS", "CAP_JOINT", "CYCLE_S", "FINGER_JOINTS", "PAD_FRICTION", "Q_GRASP", "Q_PREGRASP",
+    "TIMESTEP", "DemoParams", "Indices", "Rollout", "cap_position", "demonstrate", "execute",
+    "gripper_to_finger", "indices", "load_model", "model_xml", "periodic_targets", "render_image",
+    "sample_params", "tool_pose", "ur_description_dir",
+]
+
 #: The arm joints of the URDF, base to tool; the actuators have the same order.
 ARM_JOINTS = ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint",
               "wrist_2_joint", "wrist_3_joint")
