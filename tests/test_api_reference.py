@@ -39,8 +39,9 @@ def pages(tmp_path_factory):
 def test_every_public_name_appears_in_the_reference(module, pages):
     text = "\n".join(pages.values())
     assert f".. automodule:: {module}" in text
+    page = text.split(f".. automodule:: {module}\n", 1)[1].split("```", 1)[0]
     missing = [n for n, _ in api.public_names(module)
-               if f"   {module}.{n}\n" not in text or f":: {module}.{n}\n" not in text]
+               if f"\n   {n}\n" not in page or f":: {module}.{n}\n" not in page]
     assert not missing, f"{module}: not in the API reference: {missing}"
 
 

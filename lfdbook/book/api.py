@@ -139,7 +139,7 @@ def render_page(layer: Layer) -> str:
                 "   :no-members:", ""]
         if entries:
             out += [".. autosummary::", "   :nosignatures:", ""]
-            out += [f"   {module}.{name}" for name, _ in entries] + [""]
+            out += [f"   {name}" for name, _ in entries] + [""]  # automodule set the module
             for name, directive in entries:
                 out.append(f".. {directive}:: {module}.{name}")
                 if directive == "autoclass":
