@@ -374,3 +374,61 @@ def load_model(path: str | Path, *, best: bool = False) -> nn.Module:
     except RuntimeError as exc:
         raise ValueError(f"checkpoint {_pt(path)} does not match its config: {exc}") from None
     return model.eval()
+
+
+# -- the model cache ----------------------------------------------------------------------------
+#: The checkpoint's name inside a cache entry of :func:`cached_model` (``model.pt``,
+#: ``model.json``).
+MODEL_FILE = "model"
+
+#: The modules whose source joins every :func:`cached_model` key (the trainer and, through the
+#: registry, every model).
+MODEL_SOURCES = ("lfdbook.training", "lfdbook.models.registry")
+
+
+def model_sources(train: Callable, sources=()) -> list[str]:
+    """:data:`MODEL_SOURCES`, ``sources`` and the module that defines ``train`` (when it is an
+    ``lfdbook`` module): what :func:`cached_model` digests."""
+    if isinstance(sources, str):
+        raise TypeError(f"sources must be a sequence of module names, got {sources!r}")
+    out = [*MODEL_SOURCES, *sources]
+    module = getattr(train, "__module__", None) or ""
+    if module == "lfdbook" or module.startswith("lfdbook."):
+        out.append(module)
+    return sorted(set(out))
+
+
+def cached_model(name: str, key_parts: dict, train: Callable[[], nn.Module], *, sources=(),
+                 cache_dir: str | Path | None) -> nn.Module:
+    """``train()`` once for ``key_parts`` and keep the checkpoint; later calls load it.
+
+    Built on :func:`lfdbook.cache.train_or_load`: the entry is the folder
+    ``<cache_dir>/<name>-<key>`` holding ``model.pt``/``model.json`` (:func:`save_checkpoint`)
+    and ``key.json``.
+
+    Parameters
+    ----------
+    name
+        A readable prefix of the entry's name (e.g. ``"global-cnp"``).
+    key_parts
+        Everything that determines the trained weights (model config, recipe, iterations, seed,
+        a :func:`lfdbook.cache.data_digest` of the data or the arguments that make it...).
+    train
+        Returns the trained model; it must have a ``config()`` that
+        :func:`lfdbook.models.registry.build_model` rebuilds (CNMP, CNEP, PEMP, FFNN).
+    sources
+        ``lfdbook`` modules whose source (and that of everything they import) joins the key,
+        besides :data:`MODEL_SOURCES` and the module that defines ``train``
+        (:func:`model_sources`).
+    cache_dir
+        Where the entry lives; ``None`` trains without caching.
+    """
+    from lfdbook.cache import train_or_load
+
+    if not callable(train):
+        raise TypeError(f"train must be callable, got {type(train).__name__}")
+    model = train_or_load(name, key_parts, train,
+                          save=lambda folder, m: save_checkpoint(folder / MODEL_FILE, m),
+                          load=lambda folder: load_model(folder / MODEL_FILE),
+                          sources=model_sources(train, sources), cache_dir=cache_dir)
+    return model.eval()

@@ -46,12 +46,13 @@ import numpy as np
 
 from lfdbook.nav import local_controller as lc
 from lfdbook.nav import metrics, plots, view3d
-from lfdbook.nav.learning import cached_model
+from lfdbook.nav.learning import CACHE_DIR
 from lfdbook.nav.scenarios import book_suite
 from lfdbook.nav.sfm import SFMController
 from lfdbook.nav.world import SocialNavEnv
 from lfdbook.profiles import by_profile, get_profile
 from lfdbook.seeding import seed_everything
+from lfdbook.training import cached_model
 
 get_profile(PROFILE)
 seed_everything(SEED)
@@ -183,7 +184,8 @@ controllers = {data: lc.trained_local_controller(data, PROFILE, seed=SEED)
 grouped_recipe = dataclasses.replace(recipe, pooled=False)
 grouped_model = cached_model(
     "local-cnp-sim-grouped", {"profile": PROFILE, "seed": SEED, **grouped_recipe.spec()},
-    lambda: lc.train_local_cnp(rows["sim"], grouped_recipe, SEED))
+    lambda: lc.train_local_cnp(rows["sim"], grouped_recipe, SEED),
+    sources=["lfdbook.nav.local_controller"], cache_dir=CACHE_DIR)
 print(f"trained (or loaded) three CNPs in {time.perf_counter() - start:.0f} s")
 
 r_sim = rows["sim"]
@@ -232,7 +234,8 @@ full_rows = lc.local_training_set("sim", PROFILE, seed=SEED, skip_start=0.0)
 all_rows_model = cached_model(
     "local-cnp-sim-all-rows", {"profile": PROFILE, "seed": SEED, "n": len(full_rows),
                                **recipe.spec()},
-    lambda: lc.train_local_cnp(full_rows, recipe, SEED))
+    lambda: lc.train_local_cnp(full_rows, recipe, SEED),
+    sources=["lfdbook.nav.local_controller"], cache_dir=CACHE_DIR)
 startup_check = {}
 for name, c in (("all rows", lc.LocalCNPController(all_rows_model)),
                 ("first 4 s left out", controllers["sim"])):

@@ -143,14 +143,14 @@ assert example["usage_above"] == 4 and example["winners_above"] == 2
 groups = ec.profile_specs(PROFILE)
 start = time.perf_counter()
 specs = sorted((s for g in groups.values() for s in g), key=lambda s: s["seed"])
-models = dict(zip([ec.spec_key(s) for s in specs],
+models = dict(zip([ec.spec_id(s) for s in specs],
                   ec.run_trainings(specs, processes=cfg["processes"]), strict=True))
 train_s = time.perf_counter() - start
 print(f"{len(specs)} trainings ready in {train_s:.1f} s (cached ones are only loaded)")
 
 
 def model_of(spec):
-    return models[ec.spec_key(spec)]
+    return models[ec.spec_id(spec)]
 
 
 start = time.perf_counter()
@@ -337,14 +337,14 @@ ft_specs = {(rule, role): tune_specs(role, keeps)
 ft_specs["none", "over"] = tune_specs("over", {"over": [list(range(ec.N_EXPERTS))]
                                                * len(groups["over"])})
 flat = [s for g in ft_specs.values() for s in g]
-ft_models = dict(zip([ec.spec_key(s) for s in flat],
+ft_models = dict(zip([ec.spec_id(s) for s in flat],
                      ec.run_trainings(flat, processes=cfg["processes"]), strict=True))
 pruned_eval, ft_eval = {}, {}
 for (rule, role), group in ft_specs.items():
     pruned_eval[rule, role] = [ec.evaluate(ec.prune_experts(model_of(s), t["keep"]),
                                            s["n_modes"])
                                for s, t in zip(groups[role], group, strict=True)]
-    ft_eval[rule, role] = [ec.evaluate(ft_models[ec.spec_key(t)], t["n_modes"]) for t in group]
+    ft_eval[rule, role] = [ec.evaluate(ft_models[ec.spec_id(t)], t["n_modes"]) for t in group]
 print(f"pruned, fine-tuned and scored in {time.perf_counter() - start:.1f} s; a fine-tuned "
       f"model trains {cfg['finetune_iters']} iterations more than the oracle's "
       f"{cfg['n_iters']}")

@@ -222,13 +222,18 @@ def test_short_training_concentrates_wins_on_as_many_experts_as_modes(tmp_path):
     torch.testing.assert_close(again.gate.weight, model.gate.weight)
 
 
-def test_cache_keys_tell_specs_and_settings_apart(monkeypatch):
+def test_cache_keys_tell_specs_and_settings_apart(monkeypatch, tmp_path):
+    from lfdbook.cache import entry_path
+
+    def key(spec):
+        return entry_path(*ec.cache_entry(spec), sources=ec.SOURCES, cache_dir=tmp_path)
+
     base = {"n_modes": 2, "n_experts": 8, "seed": 0, "n_iters": 100, "batch_scale": 1.0}
-    keys = {ec.spec_key(base), ec.spec_key({**base, "batch_scale": 0.0}),
-            ec.spec_key({**base, "seed": 1}),
-            ec.spec_key({**base, "keep": [0, 1], "finetune_iters": 10}),
-            ec.spec_key({**base, "keep": [0, 2], "finetune_iters": 10})}
-    assert len(keys) == 5
-    before = ec.spec_key(base)
+    variants = [base, {**base, "batch_scale": 0.0}, {**base, "seed": 1},
+                {**base, "keep": [0, 1], "finetune_iters": 10},
+                {**base, "keep": [0, 2], "finetune_iters": 10}]
+    assert len({key(s) for s in variants}) == 5
+    assert len({ec.spec_id(s) for s in variants}) == 5
+    before = key(base)
     monkeypatch.setattr(ec, "RECIPE", {**ec.RECIPE, "lr": 3e-4})
-    assert ec.spec_key(base) != before  # a changed recipe retrains instead of loading
+    assert key(base) != before  # a changed recipe retrains instead of loading

@@ -40,8 +40,6 @@ Experiments (:func:`train_cnep`, :func:`score`, :func:`run_trainings`)
 from __future__ import annotations
 
 import functools
-import hashlib
-import json
 import numbers
 from pathlib import Path
 
@@ -72,8 +70,8 @@ VAL_TEST_SEED = 2
 
 #: Where trained models are cached.
 CACHE_DIR = paths.CACHE_DIR / "expert_count"
-#: Bump when a change makes old cache entries wrong.
-CACHE_VERSION = 1
+#: The modules whose source (with everything they import) keys the cache.
+SOURCES = ("lfdbook.chapters.expert_count",)
 
 
 # -- data -----------------------------------------------------------------------------------------
@@ -469,13 +467,14 @@ def check_spec(spec) -> dict:
 
 @functools.lru_cache(maxsize=1)
 def _data_fingerprints() -> dict[str, str]:
-    """A hash of every training set as generated (changes with the generator or its seed)."""
+    """The bytes' digest of every training set as generated (:func:`lfdbook.cache.data_digest`;
+    changes with the generator or its seed)."""
+    from lfdbook.cache import data_digest
+
     out = {}
     for n in MODE_COUNTS:
         demos = mode_dataset(n)()
-        digest = hashlib.sha1(np.ascontiguousarray(demos.Y, dtype=np.float64).tobytes())
-        digest.update(np.ascontiguousarray(demos.t, dtype=np.float64).tobytes())
-        out[str(n)] = digest.hexdigest()[:12]
+        out[str(n)] = data_digest(demos.Y, demos.t)
     return out
 
 
@@ -502,15 +501,22 @@ def training_settings() -> dict:
                          "val_every": "n_iters // 4"}}
 
 
-def spec_key(spec: dict) -> str:
-    """A readable, stable file name for a spec's checkpoint (spec + :func:`training_settings`)."""
+def spec_id(spec: dict) -> str:
+    """A stable text that tells specs apart (the canonical JSON of the checked spec)."""
+    from lfdbook.cache import canonical_json
+
+    return canonical_json(check_spec(spec), name="spec")
+
+
+def cache_entry(spec: dict) -> tuple[str, dict]:
+    """The readable name and the key parts of a spec's cache entry: the spec and
+    :func:`training_settings` (:func:`lfdbook.cache.train_or_load` adds the source digest of
+    :data:`SOURCES`)."""
     spec = check_spec(spec)
-    digest = hashlib.sha1(json.dumps({"v": CACHE_VERSION, **spec,
-                                      "settings": training_settings()}, sort_keys=True,
-                                     default=str).encode()).hexdigest()[:12]
     ft = f"_pruned{len(spec['keep'])}_ft{spec['finetune_iters']}" if "keep" in spec else ""
-    return (f"modes{spec['n_modes']}_K{spec['n_experts']}_b{spec['batch_scale']:g}_"
-            f"s{spec['seed']}_{spec['n_iters']}{ft}_{digest}")
+    name = (f"modes{spec['n_modes']}_K{spec['n_experts']}_b{spec['batch_scale']:g}_"
+            f"s{spec['seed']}_{spec['n_iters']}{ft}")
+    return name, {"spec": spec, "settings": training_settings()}
 
 
 def make_cnep(n_experts: int, batch_scale: float = 1.0) -> CNEP:
@@ -542,23 +548,20 @@ def train_cnep(spec: dict, *, cache_dir: str | Path | None = CACHE_DIR) -> CNEP:
     same spec to ``keep`` (:func:`prune_experts`) and trains it ``finetune_iters`` more
     iterations (:func:`finetune`).
     """
-    from lfdbook.training import load_model, save_checkpoint
+    from lfdbook.training import cached_model
 
     spec = check_spec(spec)
-    path = None if cache_dir is None else Path(cache_dir) / spec_key(spec)
-    if path is not None and path.with_name(path.name + ".pt").exists():
-        return load_model(path)
-    if "keep" in spec:
-        base = train_cnep({k: spec[k] for k in TRAIN_KEYS}, cache_dir=cache_dir)
-        model = finetune(prune_experts(base, spec["keep"]), spec["n_modes"],
-                         spec["finetune_iters"], spec["seed"])
-    else:
+
+    def train():
+        if "keep" in spec:
+            base = train_cnep({k: spec[k] for k in TRAIN_KEYS}, cache_dir=cache_dir)
+            return finetune(prune_experts(base, spec["keep"]), spec["n_modes"],
+                            spec["finetune_iters"], spec["seed"])
         torch.manual_seed(spec["seed"])
-        model = _fit(make_cnep(spec["n_experts"], spec["batch_scale"]), spec["n_modes"],
-                     spec["n_iters"], spec["seed"])
-    if path is not None:
-        save_checkpoint(path, model)
-    return model.eval()
+        return _fit(make_cnep(spec["n_experts"], spec["batch_scale"]), spec["n_modes"],
+                    spec["n_iters"], spec["seed"])
+
+    return cached_model(*cache_entry(spec), train, sources=SOURCES, cache_dir=cache_dir)
 
 
 def finetune(model: CNEP, n_modes: int, n_iters: int, seed: int) -> CNEP:
@@ -575,21 +578,21 @@ def finetune(model: CNEP, n_modes: int, n_iters: int, seed: int) -> CNEP:
     return model.eval()
 
 
-def _worker(args) -> str:
-    spec, cache_dir = args
-    torch.set_num_threads(1)
+def _worker(job) -> None:
+    spec, cache_dir = job
     train_cnep(spec, cache_dir=cache_dir)
-    return spec_key(spec)
 
 
 def run_trainings(specs, *, processes: int = 2, cache_dir: str | Path | None = CACHE_DIR,
                   progress: bool = False) -> list[CNEP]:
     """:func:`train_cnep` for every spec, in one-thread worker processes; models in order.
 
-    Trainings that are not cached yet run in the workers (and land in the cache); the models
-    are then loaded from it.  Without a cache everything runs in this process.
+    Trainings that are not cached yet run in the workers (:func:`lfdbook.runner.run_jobs`; they
+    land in the cache); the models are then loaded from it.  Without a cache everything runs in
+    this process.  ``progress`` shows a bar over the trainings.
     """
-    import multiprocessing as mp
+    from lfdbook.cache import is_cached
+    from lfdbook.runner import run_jobs
 
     specs = [check_spec(s) for s in specs]
     if not specs:
@@ -597,26 +600,16 @@ def run_trainings(specs, *, processes: int = 2, cache_dir: str | Path | None = C
     processes = check_positive_int("processes", processes)
     if cache_dir is None:
         return [train_cnep(s, cache_dir=None) for s in specs]
-    todo = list({spec_key(s): s for s in specs
-                 if not (Path(cache_dir) / (spec_key(s) + ".pt")).exists()}.values())
+    todo = list({spec_id(s): s for s in specs
+                 if not is_cached(*cache_entry(s), sources=SOURCES,
+                                  cache_dir=cache_dir)}.values())
     # a fine-tune needs its base model: train every base first
     bases = [s for s in todo if "keep" not in s]
     tunes = [s for s in todo if "keep" in s]
-    for group in (bases, tunes):
-        if not group:
-            continue
-        args = [(s, str(cache_dir)) for s in group]
-        if processes == 1 or len(group) == 1:
-            done = map(_worker, args)
-        else:
-            pool = mp.get_context("spawn").Pool(min(processes, len(group)))
-            done = pool.imap_unordered(_worker, args)
-        for i, key in enumerate(done):
-            if progress:
-                print(f"trained {i + 1}/{len(group)}: {key}", flush=True)
-        if processes > 1 and len(group) > 1:
-            pool.close()
-            pool.join()
+    for desc, group in (("trainings", bases), ("fine-tunes", tunes)):
+        if group:
+            run_jobs(_worker, [(s, str(cache_dir)) for s in group], processes=processes,
+                     desc=desc, progress=progress)
     return [train_cnep(s, cache_dir=cache_dir) for s in specs]
 
 

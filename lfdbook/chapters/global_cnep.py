@@ -52,9 +52,10 @@ from lfdbook.data.demonstrations import Demonstrations
 from lfdbook.evaluation.stats import mcnemar_exact, paired_wilcoxon
 from lfdbook.nav import global_controller as gc
 from lfdbook.nav.demonstrations import global_context
-from lfdbook.nav.learning import cached_model
+from lfdbook.nav.learning import CACHE_DIR
 from lfdbook.nav.world import Scenario, ScenarioConfig, random_scenario
 from lfdbook.seeding import check_seed, seed_everything
+from lfdbook.training import cached_model
 from lfdbook.validation import as_array, check_positive_float, check_positive_int
 
 __all__ = [
@@ -626,7 +627,7 @@ def trained_planner(method: str, profile: str, seed: int = 0, *, recipe: str = "
     Trained by :func:`train_global_model` on ``bimodal_demonstrations(n_demos, demo_seed)`` of
     :data:`GLOBAL_CNEP_PROFILES` with ``recipe``, training seed ``seed`` and the profile's
     iterations (or ``n_iters``, for a study of the training length); the checkpoint is
-    kept under ``build/cache/nav`` (:func:`lfdbook.nav.learning.cached_model`), so a second
+    kept under ``build/cache/nav`` (:func:`lfdbook.training.cached_model`), so a second
     call in any process loads it.  Returns a ``GlobalPlanner`` for the CNP, a
     :class:`CNEPPlanner` for a CNEP.
     """
@@ -660,7 +661,8 @@ def trained_planner(method: str, profile: str, seed: int = 0, *, recipe: str = "
                                   shared_times=shared if recipe == "random" else None)
 
     suffix = "-shared" if method == "CNP-shared" else ""
-    model = cached_model(f"bimodal-{kind}{k or ''}-{recipe}{suffix}", spec, train)
+    model = cached_model(f"bimodal-{kind}{k or ''}-{recipe}{suffix}", spec, train,
+                         cache_dir=CACHE_DIR)
     if kind == "cnp":
         return gc.GlobalPlanner(model, "cnp", name=method)
     return CNEPPlanner(model, name=method)

@@ -301,11 +301,12 @@ def study_controller(arm: str, profile: str, train_seed: int = 0, *, demo_seed: 
     Returns
     -------
     LocalCNPController or VelocityCNPController
-        Cached under ``build/cache/nav`` (:func:`lfdbook.nav.learning.cached_model`).  The
+        Cached under ``build/cache/nav`` (:func:`lfdbook.training.cached_model`).  The
         position-only arm with ``train_seed == demo_seed`` and the default size is
         ``lc.trained_local_controller("sim", profile, seed)`` itself (same cache entry).
     """
-    from lfdbook.nav.learning import cached_model
+    from lfdbook.nav.learning import CACHE_DIR
+    from lfdbook.training import cached_model
 
     if not isinstance(arm, str) or arm not in ARMS:
         raise ValueError(f"arm must be one of {list(ARMS)}, got {arm!r}")
@@ -322,10 +323,12 @@ def study_controller(arm: str, profile: str, train_seed: int = 0, *, demo_seed: 
             "sensor_range": lc.SENSOR_RANGE, "skip_start": lc.SIM_STARTUP_S, **recipe.spec()}
     if kind == "position":
         model = cached_model("local-vel-study-position", spec, lambda: lc.train_local_cnp(
-            lc.local_training_set("sim", profile, n, demo_seed), recipe, train_seed))
+            lc.local_training_set("sim", profile, n, demo_seed), recipe, train_seed),
+            cache_dir=CACHE_DIR)
         return lc.LocalCNPController(model, **kwargs)
     model = cached_model(f"local-vel-study-{frame}", spec, lambda: train_velocity_cnp(
-        velocity_training_set(profile, n, demo_seed, frame=frame), recipe, train_seed))
+        velocity_training_set(profile, n, demo_seed, frame=frame), recipe, train_seed),
+        cache_dir=CACHE_DIR)
     return VelocityCNPController(model, frame=frame, **kwargs)
 
 

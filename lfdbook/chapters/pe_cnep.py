@@ -31,7 +31,6 @@ alone says nothing about the mode.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import time
 from dataclasses import dataclass
@@ -103,8 +102,6 @@ STUDY_PROFILES = {
 
 #: Where :func:`train_method` caches trained networks.
 CACHE_DIR = paths.CACHE_DIR / "beyond_pe_cnep"
-#: Bump when a change makes old cache entries wrong.
-CACHE_VERSION = 1
 
 
 # -- data --------------------------------------------------------------------------------------
@@ -340,22 +337,26 @@ def make_model(method: str, *, d_y: int = 2, n_experts: int = N_MODES):
 
 # -- training ----------------------------------------------------------------------------------
 def job_spec(method: str, n_iters: int, seed: int, data: dict) -> dict:
-    """Everything that determines one training (its hash names the cache file)."""
-    return {"v": CACHE_VERSION, "method": _check_method(method),
+    """Everything that determines one training but the data's bytes (:func:`train_method` adds
+    their digest and the source digest of this module to the cache key)."""
+    return {"method": _check_method(method),
             "n_iters": check_positive_int("n_iters", n_iters), "seed": check_seed(seed),
             "data": dict(data), "recipe": RECIPE, "pe": [PE_DIM, PE_MAX_CYCLES, PE_BASE],
             "sizes": [list(ENCODER_WIDTHS), LATENT_DIM, EXPERT_WIDTH, N_HIDDEN]}
 
 
-def spec_key(spec: dict) -> str:
-    """Short stable hash of a JSON-able spec."""
-    text = json.dumps(spec, sort_keys=True)
-    return hashlib.sha1(text.encode()).hexdigest()[:12]
+def _cache_key(method, n_iters, seed, data, split: StudySplit) -> tuple[str, dict]:
+    """The cache entry's name and key parts of one training."""
+    from lfdbook.cache import data_digest
+
+    spec = job_spec(method, n_iters, seed, data)
+    spec["data_digest"] = data_digest(*[(part.demos.Y, part.demos.t, part.demos.labels)
+                                        for part in (split.fit, split.val)])
+    return f"{spec['method']}-s{spec['seed']}-{spec['n_iters']}", spec
 
 
-def _cache_path(spec: dict, cache_dir) -> Path:
-    return Path(cache_dir) / f"{spec['method']}-s{spec['seed']}-{spec['n_iters']}-" \
-                             f"{spec_key(spec)}"
+#: The modules whose source keys the cache (with everything they import).
+SOURCES = ("lfdbook.chapters.pe_cnep",)
 
 
 def train_method(method: str, split: StudySplit, *, n_iters: int, seed: int = 0,
@@ -367,43 +368,52 @@ def train_method(method: str, split: StudySplit, *, n_iters: int, seed: int = 0,
     times per batch (``shared_times``, what makes their gate route by mode, see
     :mod:`lfdbook.chapters.cnep_benchmarks`); CNMP and PEMP draw them per sample.  The best weights
     on ``split.val`` are kept.  ``data`` (the keyword arguments that built ``split``) keys the
-    cache; without it nothing is cached.  ``info`` has ``n_params``, ``wall_s`` (the training's wall
-    time, as recorded in the checkpoint when loaded), ``cached``, the training ``loss`` at ``iters``
-    and the validation MSE ``val_mse`` at ``val_iters`` (read back from the checkpoint when loaded).
+    cache with the bytes of ``split``'s fit and validation sets and this module's source
+    (:func:`lfdbook.cache.train_or_load`); without it nothing is cached.  ``info`` has
+    ``n_params``, ``wall_s`` (the training's wall time, as recorded in the checkpoint when
+    loaded), ``cached``, the training ``loss`` at ``iters`` and the validation MSE ``val_mse``
+    at ``val_iters`` (read back from the checkpoint when loaded).
     """
-    from lfdbook.training import fit, load_model, save_checkpoint
+    from lfdbook.cache import train_or_load
+    from lfdbook.training import MODEL_FILE, fit, load_model, save_checkpoint
 
     _check_method(method)
     if not isinstance(split, StudySplit):
         raise TypeError(f"split must be a StudySplit, got {type(split).__name__}")
-    spec = job_spec(method, n_iters, seed, data or {})
-    path = None if (cache_dir is None or data is None) else _cache_path(spec, cache_dir)
-    if path is not None and path.with_name(path.name + ".pt").exists():
-        model = load_model(path)
-        hist = json.loads(path.with_name(path.name + ".json").read_text()).get("history", {})
+    name, spec = _cache_key(method, n_iters, seed, data or {}, split)
+
+    def build():
+        seed_everything(spec["seed"])
+        model = make_model(method, d_y=split.fit.demos.d_y)
+        start = time.perf_counter()
+        history = fit(model, split.fit.demos, split.val.demos, n_iters=spec["n_iters"],
+                      seed=spec["seed"], shared_times=method in EXPERT_METHODS,
+                      val_every=max(1, min(250, spec["n_iters"] // 4)), progress=progress,
+                      **RECIPE)
+        wall = time.perf_counter() - start
+        return model, {"n_params": n_params(model), "wall_s": wall, "cached": False,
+                       "iters": list(history.iters), "loss": list(history.loss),
+                       "val_iters": list(history.val_iters),
+                       "val_mse": list(history.val_mse)}, history
+
+    def save(folder, product):
+        save_checkpoint(folder / MODEL_FILE, product[0], product[2])
+
+    def load(folder):
+        model = load_model(folder / MODEL_FILE)
+        hist = json.loads((folder / f"{MODEL_FILE}.json").read_text()).get("history", {})
         walls = hist.get("wall_s") or [0.0]
         return model, {"n_params": n_params(model), "wall_s": float(walls[-1]), "cached": True,
                        **{k: hist.get(k, []) for k in ("iters", "loss", "val_iters",
-                                                         "val_mse")}}
-    seed_everything(spec["seed"])
-    model = make_model(method, d_y=split.fit.demos.d_y)
-    start = time.perf_counter()
-    history = fit(model, split.fit.demos, split.val.demos, n_iters=spec["n_iters"],
-                  seed=spec["seed"], shared_times=method in EXPERT_METHODS,
-                  val_every=max(1, min(250, spec["n_iters"] // 4)), progress=progress,
-                  **RECIPE)
-    wall = time.perf_counter() - start
-    if path is not None:
-        save_checkpoint(path, model, history)
-    return model.eval(), {"n_params": n_params(model), "wall_s": wall, "cached": False,
-                          "iters": list(history.iters), "loss": list(history.loss),
-                          "val_iters": list(history.val_iters),
-                          "val_mse": list(history.val_mse)}
+                                                         "val_mse")}}, None
+
+    model, info, _ = train_or_load(name, spec, build, save=save, load=load, sources=SOURCES,
+                                   cache_dir=None if data is None else cache_dir)
+    return model.eval(), info
 
 
-def _worker(args):
-    method, n_iters, seed, data, cache_dir = args
-    torch.set_num_threads(1)
+def _worker(job):
+    method, n_iters, seed, data, cache_dir = job
     split = study_split(**data)
     _, info = train_method(method, split, n_iters=n_iters, seed=seed, data=data,
                            cache_dir=cache_dir)
@@ -415,10 +425,12 @@ def train_all(split: StudySplit, data: dict, *, n_iters: int, seeds, methods=MET
     """Train every ``(method, seed)``; returns ``{(method, seed): (model, info)}``.
 
     With ``processes > 1`` the trainings that are not cached yet run in one-thread ``spawn``
-    worker processes that write the cache; the models are then loaded from it (so the
-    results are the same as a serial run's).  ``data`` are :func:`study_split`'s arguments.
+    worker processes (:func:`lfdbook.runner.run_jobs`) that write the cache; the models are then
+    loaded from it (so the results are the same as a serial run's).  ``data`` are
+    :func:`study_split`'s arguments.
     """
-    import multiprocessing as mp
+    from lfdbook.cache import is_cached
+    from lfdbook.runner import run_jobs
 
     processes = check_positive_int("processes", processes)
     seeds = [check_seed(s) for s in seeds]
@@ -428,13 +440,13 @@ def train_all(split: StudySplit, data: dict, *, n_iters: int, seeds, methods=MET
     jobs = [(m, s) for s in seeds for m in methods]
     walls = {}
     todo = [(m, s) for m, s in jobs
-            if not _cache_path(job_spec(m, n_iters, s, data), cache_dir).with_name(
-                _cache_path(job_spec(m, n_iters, s, data), cache_dir).name + ".pt").exists()]
+            if not is_cached(*_cache_key(m, n_iters, s, data, split), sources=SOURCES,
+                             cache_dir=cache_dir)]
     if processes > 1 and len(todo) > 1:
-        args = [(m, n_iters, s, dict(data), str(cache_dir)) for m, s in todo]
-        with mp.get_context("spawn").Pool(min(processes, len(todo))) as pool:
-            for (m, s), info in zip(todo, pool.map(_worker, args, chunksize=1), strict=True):
-                walls[(m, s)] = info["wall_s"]
+        infos = run_jobs(_worker, [(m, n_iters, s, dict(data), str(cache_dir)) for m, s in todo],
+                         processes=processes, desc="trainings", progress=False)
+        for (m, s), info in zip(todo, infos, strict=True):
+            walls[(m, s)] = info["wall_s"]
     out = {}
     for m, s in jobs:
         model, info = train_method(m, split, n_iters=n_iters, seed=s, data=data,

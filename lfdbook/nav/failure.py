@@ -65,7 +65,6 @@ Speed
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 import numbers
@@ -674,12 +673,15 @@ def trained_detector(kind: str, profile: str, seed: int = 0, rows=None, *,
         for rows from ``local_dataset``) is held back and calibrates :attr:`Detector.threshold`
         at ``false_alarm``; the detector trains on the rest.
     cache_dir
-        Where the checkpoint is kept (default :data:`lfdbook.nav.learning.CACHE_DIR`, file
-        ``failure-<kind>-<spec_key>``); ``None`` trains without caching.
+        Where the checkpoint is kept (default :data:`lfdbook.nav.learning.CACHE_DIR`, entry
+        ``failure-<kind>-<key>`` of :func:`lfdbook.cache.train_or_load`, keyed by the detector's
+        config, the settings, the rows' bytes and this module's source); ``None`` trains
+        without caching.
     detector_kwargs
         Passed to the detector class (``inputs``, ``out_dim``, ``lr``, ...).
     """
-    from lfdbook.nav.learning import CACHE_DIR, spec_key
+    from lfdbook.cache import data_digest, train_or_load
+    from lfdbook.nav.learning import CACHE_DIR
 
     kind = _check_kind(kind)
     profile = get_profile(profile).name
@@ -697,18 +699,18 @@ def trained_detector(kind: str, profile: str, seed: int = 0, rows=None, *,
     settings = train_settings(kind, profile)
     spec = {"what": "failure-detector", "config": detector.config(), **settings,
             "false_alarm": float(false_alarm), "calibration_fraction": frac,
-            "rows_sha1": hashlib.sha1(np.ascontiguousarray(arr).tobytes()).hexdigest(),
-            "rows_shape": list(arr.shape)}
-    root = CACHE_DIR if cache_dir == "default" else (None if cache_dir is None
-                                                     else Path(cache_dir))
-    path = None if root is None else root / f"failure-{kind}-{spec_key(spec)}"
-    if path is not None and _paths(path)[0].exists():
-        return load_detector(path)
-    detector.fit(train_rows, calibration_rows=cal_rows, false_alarm=false_alarm,
-                 progress=progress, **settings)
-    if path is not None:
-        save_detector(path, detector)
-    return detector
+            "rows": data_digest(arr)}
+
+    def train():
+        detector.fit(train_rows, calibration_rows=cal_rows, false_alarm=false_alarm,
+                     progress=progress, **settings)
+        return detector
+
+    return train_or_load(f"failure-{kind}", spec, train,
+                         save=lambda folder, det: save_detector(folder / "detector", det),
+                         load=lambda folder: load_detector(folder / "detector"),
+                         sources=["lfdbook.nav.failure"],
+                         cache_dir=CACHE_DIR if cache_dir == "default" else cache_dir)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -12,7 +12,7 @@ This module
 * builds the training set from the simulated SFM demonstrations
   (:func:`global_training_set`, :func:`lfdbook.nav.demonstrations.global_dataset`);
 * trains both networks (:func:`train_cnp`, :func:`train_ffnn`) and caches them through
-  :func:`lfdbook.nav.learning.cached_model` (:func:`trained_global_planner`);
+  :func:`lfdbook.training.cached_model` (:func:`trained_global_planner`);
 * wraps a trained network as a :class:`GlobalPlanner` whose plans are in **world coordinates**;
 * scores plans on a suite of scenes (:func:`score_plans`, :func:`figure_3_9`).
 
@@ -60,9 +60,10 @@ from lfdbook.evaluation import stats
 from lfdbook.models.cnp import CNMP, FFNN
 from lfdbook.nav import metrics
 from lfdbook.nav.demonstrations import GLOBAL_FRAMES, global_context, global_dataset
-from lfdbook.nav.learning import cached_model, sfm_demonstrations
+from lfdbook.nav.learning import CACHE_DIR, sfm_demonstrations
 from lfdbook.nav.scenarios import NOMINAL_ROBOT_SPEED
 from lfdbook.seeding import check_seed, seed_everything
+from lfdbook.training import cached_model
 from lfdbook.validation import as_array, check_positive_float, check_positive_int
 
 __all__ = [
@@ -473,7 +474,7 @@ def _trained(kind: str, profile: str, seed: int, frame: str) -> GlobalPlanner:
                           lr=spec["lr"], cosine=spec["cosine"], batch_size=spec["batch"],
                           times_per_demo=spec["times"])
 
-    model = cached_model(f"global-{kind}", spec, train)
+    model = cached_model(f"global-{kind}", spec, train, cache_dir=CACHE_DIR)
     name = KIND_NAMES[kind] + ("" if frame == FRAME else f" ({frame} frame)")
     return GlobalPlanner(model, "cnp" if kind == "cnp" else "ffnn", frame=frame, name=name)
 

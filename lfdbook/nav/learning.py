@@ -7,10 +7,11 @@ committed), keyed by everything that determines it, so that a notebook run after
 reuses its work and a notebook run alone simply computes what it needs.
 
 * :func:`sfm_demonstrations` -- :func:`lfdbook.nav.demonstrations.simulate_sfm_demonstrations`,
-  cached as ``.npz`` (:meth:`~lfdbook.nav.demonstrations.NavEpisodes.save`).
+  cached (:func:`lfdbook.cache.train_or_load`) as ``.npz``
+  (:meth:`~lfdbook.nav.demonstrations.NavEpisodes.save`).
 * :func:`scand_like` -- the SCAND-like synthetic set with rotation augmentation.
-* :func:`cached_model` -- train a model once for a given specification and load it back from its
-  checkpoint (state dict plus JSON config, read with ``weights_only=True``).
+
+The trained controllers are cached by :func:`lfdbook.training.cached_model`.
 
 Caching never changes a number: a cached set or model is the one the same call would compute.
 Delete ``build/cache/nav`` (or pass ``cache_dir=None``) to recompute everything.
@@ -18,72 +19,68 @@ Delete ``build/cache/nav`` (or pass ``cache_dir=None``) to recompute everything.
 
 from __future__ import annotations
 
-import hashlib
 import json
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-from torch import nn
 
-from lfdbook import paths
+from lfdbook import cache, paths
 from lfdbook.nav.demonstrations import NavEpisodes, simulate_sfm_demonstrations
 from lfdbook.nav.scand import scand_like_set
 from lfdbook.validation import check_positive_int
 
-__all__ = ["CACHE_DIR", "cache_path", "cached_model", "scand_like", "sfm_demonstrations",
-           "spec_key"]
+__all__ = ["CACHE_DIR", "SFM_SOURCES", "scand_like", "sfm_demonstrations"]
 
 #: Where recorded sets and trained models are kept between notebook runs.
 CACHE_DIR = paths.CACHE_DIR / "nav"
 
-#: Bump when a change to the simulator or the trainers makes old cache entries wrong.
-CACHE_VERSION = 1
+#: The modules that record the SFM demonstrations (the simulator and the world come with them):
+#: an edit to any of them records the set again.
+SFM_SOURCES = ("lfdbook.nav.demonstrations",)
+
+_EPISODES = "episodes.npz"
 
 
-def spec_key(spec: dict) -> str:
-    """A short stable hash of a JSON-able specification (with :data:`CACHE_VERSION`)."""
-    if not isinstance(spec, dict):
-        raise TypeError(f"spec must be a dict, got {type(spec).__name__}")
-    try:
-        text = json.dumps({"v": CACHE_VERSION, **spec}, sort_keys=True)
-    except TypeError as exc:
-        raise TypeError(f"spec must be JSON-serialisable: {exc}") from None
-    return hashlib.sha1(text.encode()).hexdigest()[:12]
-
-
-def _dir(cache_dir) -> Path | None:
-    return None if cache_dir is None else Path(cache_dir)
-
-
-def cache_path(name: str, spec: dict, cache_dir) -> Path | None:
-    """Where :func:`cached_model` keeps the checkpoint of ``spec`` (without the ``.pt``/``.json``
-    suffix), or ``None`` without a cache; files kept beside it add their own suffix."""
-    root = _dir(cache_dir)
-    return None if root is None else root / f"{name}-{spec_key(spec)}"
+def _cached_larger(root: Path, n: int, seed: int) -> NavEpisodes | None:
+    """A cached set of the same seed and source with at least ``n`` episodes (the smallest)."""
+    best = None
+    for key_file in root.glob(f"sfm-seed{seed}-*/{cache.KEY_FILE}"):
+        try:
+            parts = json.loads(key_file.read_text())["parts"]
+            m = int(parts["n"])
+        except (OSError, ValueError, KeyError, TypeError):
+            continue
+        if m >= n and (best is None or m < best[0]) and \
+                parts == cache.entry_parts({"n": m, "seed": seed}, SFM_SOURCES):
+            best = (m, key_file.parent)
+    if best is None:
+        return None
+    eps = NavEpisodes.load(best[1] / _EPISODES)
+    return eps if len(eps) == n else eps.subset(np.arange(n))
 
 
 def sfm_demonstrations(n: int = 1500, seed: int = 0, *,
                        cache_dir: str | Path | None = CACHE_DIR) -> NavEpisodes:
     """The first ``n`` SFM demonstrations of stream ``seed`` (thesis Appendix A.2), cached.
 
+    The cache key holds ``n``, ``seed`` and the source digest of :data:`SFM_SOURCES`
+    (:func:`lfdbook.cache.source_digest`), so an edit to the simulator records the set again.
     A smaller ``n`` is a prefix of a larger one (see ``simulate_sfm_demonstrations``), so a cached
-    larger set answers a smaller request.
+    larger set of the same seed and source answers a smaller request.
     """
     n = check_positive_int("n", n)
     seed = check_positive_int("seed", seed, minimum=0)
-    root = _dir(cache_dir)
-    if root is not None:
-        larger = sorted(root.glob(f"sfm-seed{seed}-n*.npz"),
-                        key=lambda p: int(p.stem.rsplit("-n", 1)[1]))
-        for path in larger:
-            if int(path.stem.rsplit("-n", 1)[1]) >= n:
-                eps = NavEpisodes.load(path)
-                return eps if len(eps) == n else eps.subset(np.arange(n))
-    eps = simulate_sfm_demonstrations(n, seed=seed)
-    if root is not None:
-        eps.save(root / f"sfm-seed{seed}-n{n}.npz")
-    return eps
+    key = {"n": n, "seed": seed}
+    if cache_dir is not None and not cache.is_cached(f"sfm-seed{seed}", key,
+                                                     sources=SFM_SOURCES, cache_dir=cache_dir):
+        eps = _cached_larger(Path(cache_dir), n, seed)
+        if eps is not None:
+            return eps
+    return cache.train_or_load(f"sfm-seed{seed}", key,
+                               lambda: simulate_sfm_demonstrations(n, seed=seed),
+                               save=lambda folder, eps: eps.save(folder / _EPISODES),
+                               load=lambda folder: NavEpisodes.load(folder / _EPISODES),
+                               sources=SFM_SOURCES, cache_dir=cache_dir)
 
 
 def scand_like(n_clips: int = 30, seed: int = 0, *, augment_rotations=12) -> NavEpisodes:
@@ -93,31 +90,3 @@ def scand_like(n_clips: int = 30, seed: int = 0, *, augment_rotations=12) -> Nav
     spaced rotations of every clip).  Fast (well under a second), so it is not cached.
     """
     return scand_like_set(n_clips, seed=seed, augment_rotations=augment_rotations)
-
-
-def cached_model(name: str, spec: dict, train: Callable[[], nn.Module], *,
-                 cache_dir: str | Path | None = CACHE_DIR) -> nn.Module:
-    """``train()`` once for ``spec`` and keep the checkpoint; later calls load it.
-
-    Parameters
-    ----------
-    name
-        A readable prefix of the file name (e.g. ``"global-cnp"``).
-    spec
-        Everything that determines the trained weights (data size and seed, sizes, iterations,
-        learning rate, training seed...): its hash names the checkpoint.
-    train
-        Returns the trained model; it must have a ``config()`` that
-        :func:`lfdbook.training.build_model` rebuilds (CNMP, CNEP, PEMP, FFNN).
-    """
-    from lfdbook.training import load_model, save_checkpoint
-
-    if not isinstance(name, str) or not name or "/" in name:
-        raise ValueError(f"name must be a non-empty file-name prefix, got {name!r}")
-    path = cache_path(name, spec, cache_dir)
-    if path is not None and path.with_name(path.name + ".pt").exists():
-        return load_model(path)
-    model = train()
-    if path is not None:
-        save_checkpoint(path, model)
-    return model.eval()

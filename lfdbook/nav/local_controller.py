@@ -547,9 +547,10 @@ def trained_local_controller(data: str, profile: str, seed: int = 0, n_demos: in
     -------
     LocalCNPController
         Trained once per (data, recipe, n_demos, seed) and kept under ``build/cache/nav``
-        (:func:`lfdbook.nav.learning.cached_model`).
+        (:func:`lfdbook.training.cached_model`).
     """
-    from lfdbook.nav.learning import cached_model
+    from lfdbook.nav.learning import CACHE_DIR
+    from lfdbook.training import cached_model
 
     data = _check_data(data)
     profile = _check_profile(profile)
@@ -562,7 +563,7 @@ def trained_local_controller(data: str, profile: str, seed: int = 0, n_demos: in
             "augment_rotations": 12 if data == "scand" else 0, **recipe.spec()}
     model = cached_model(f"local-cnp-{data}", spec,
                          lambda: train_local_cnp(local_training_set(data, profile, n, seed),
-                                                 recipe, seed))
+                                                 recipe, seed), cache_dir=CACHE_DIR)
     label = {"sim": "CNP-sim", "scand": "CNP-SCAND-like"}[data]
     kwargs.setdefault("name", label if n_demos is None else f"{label}-D{n}")
     return LocalCNPController(model, **kwargs)
