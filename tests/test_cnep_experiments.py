@@ -69,7 +69,7 @@ def test_bad_methods_jobs_and_profiles_are_rejected():
 
 def test_full_profile_has_every_training_once():
     jobs = cx.all_jobs("full")
-    keys = [cx.job_key(j) for j in jobs]
+    keys = [cx.job_name(j) for j in jobs]
     assert len(keys) == len(set(keys))
     # 3 seeds x (Table 4.1: 3 sets x 3 methods; 4.2: 3 sets x 3 ablations;
     # 4.3: 9 (set, K) pairs of which multimodal K = 4 is Table 4.1's CNEP)
@@ -80,11 +80,21 @@ def test_full_profile_has_every_training_once():
     assert k6 == [2, 4, 8]
 
 
-def test_job_keys_are_stable_and_distinguish_jobs():
+def test_job_keys_are_stable_and_distinguish_jobs(monkeypatch):
+    from lfdbook.cache import cache_key
+
+    def key(j):
+        return cache_key(**cx.job_cache_key(j))
+
     job = {"method": "CNEP", "dataset": "bimodal", "n_iters": 100, "seed": 0}
-    assert cx.job_key(job) == cx.job_key(dict(reversed(list(job.items()))))
-    assert cx.job_key(job) != cx.job_key(dict(job, seed=1))
-    assert cx.job_key(job) != cx.job_key(dict(job, n_experts=4))
+    assert key(job) == key(dict(reversed(list(job.items()))))
+    assert key(job) != key(dict(job, seed=1))
+    assert key(job) != key(dict(job, n_experts=4))
+    # the network's sizes and the recipe are in the key, not only the job's fields
+    parts = cx.job_cache_key(job)
+    assert parts["config"]["n_experts"] == cx.make_model("CNEP", "bimodal").n_experts
+    monkeypatch.setitem(cx.RECIPES, "default", {**cx.RECIPES["default"], "lr": 1.0})
+    assert key(job) != cache_key(**parts)
 
 
 def test_validation_tests_come_from_the_validation_split():
@@ -105,8 +115,8 @@ def test_a_grid_run_trains_scores_and_caches(tmp_path):
     assert np.all(np.isfinite(run["mad"]))
     assert len(run["examples"]) == cx.N_EXAMPLES and len(run["examples"][0]) == 200
     assert sum(run["usage"]) == cnep_protocol.cnep_dataset("bimodal")[1].n_demos
-    files = list(tmp_path.glob("*.json"))
-    assert [f.stem for f in files] == [cx.job_key(job)]
+    files = list(tmp_path.glob("*/result.json"))
+    assert [f.parent.name.rsplit("-", 1)[0] for f in files] == [cx.job_name(job)]
     # a second call reads the cache: tamper with it and see the tampered value come back
     cached = json.loads(files[0].read_text())
     cached["wall_s"] = -1.0

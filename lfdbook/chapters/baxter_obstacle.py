@@ -45,8 +45,6 @@ from lfdbook.validation import check_positive_int
 
 #: Where trained networks are cached (a build product, never committed).
 CACHE_DIR = paths.CACHE_DIR / "baxter_obstacle"
-#: Bump when a change to the scene, the demonstrations or the training invalidates the cache.
-CACHE_VERSION = 2
 
 # -- the scene -------------------------------------------------------------------------------------
 #: The box: centre (x, y) on the table and half sizes (x, y, z); its top is 22 cm above the table.
@@ -346,9 +344,9 @@ def make_model(method: str, *, d_y: int = 7, n_steps: int = N_STEPS):
 def training_spec(method: str, space: str, *, n_iters: int, seed: int = 0,
                   demos: ObstacleDemos | None = None) -> dict:
     """Everything that changes the weights :func:`train_model` produces (its cache key): the
-    data (scene, via points, a checksum of the recorded joints), the normalisation floors, the
-    network's configuration (sizes, phase, expert count, CNEP's loss weights), the recipe, the
-    schedule, the iterations and the seed."""
+    data (scene, via points, the digest of the recorded joints' and poses' bytes), the
+    normalisation floors, the network's configuration (sizes, phase, expert count, CNEP's loss
+    weights), the recipe, the schedule, the iterations and the seed."""
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     _check_space(space)
@@ -356,12 +354,14 @@ def training_spec(method: str, space: str, *, n_iters: int, seed: int = 0,
     seed = check_seed(seed)
     demos = demonstrations() if demos is None else demos
     n_steps = len(demos.t)
-    return {"v": CACHE_VERSION, "method": method, "space": space, "n_iters": n_iters,
+    from lfdbook.cache import data_digest
+
+    return {"method": method, "space": space, "n_iters": n_iters,
             "seed": seed, "recipe": RECIPE, "schedule": {"cosine": LR_FINAL_FRACTION},
             "model": make_model(method, n_steps=n_steps).config(),
             "scale_floor": SCALE_FLOOR[space].tolist(), "via_t": VIA_T, "via_xyz": VIA_XYZ,
             "box": [BOX_CENTRE, BOX_HALF], "n_steps": n_steps,
-            "demo_checksum": round(float(np.abs(demos.joints).sum()), 6)}
+            "demos": data_digest(demos.t, demos.joints, demos.poses)}
 
 
 def train_model(method: str, space: str, *, n_iters: int, seed: int = 0,
@@ -371,11 +371,10 @@ def train_model(method: str, space: str, *, n_iters: int, seed: int = 0,
     CNEP draws one set of context times per batch (its gate must then split the batch by the
     values, see :func:`lfdbook.training.fit`), CNMP one per sample; both train with
     :data:`RECIPE`, keep no validation set (there are two demonstrations) and are cached under
-    a hash of :func:`training_spec`.
+    :func:`training_spec` and this module's source (:func:`lfdbook.training.cached_model`).
     """
-    from lfdbook.nav.learning import cached_model
     from lfdbook.seeding import seed_everything
-    from lfdbook.training import cosine_schedule, fit
+    from lfdbook.training import cached_model, cosine_schedule, fit
 
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
@@ -394,13 +393,10 @@ def train_model(method: str, space: str, *, n_iters: int, seed: int = 0,
         return model
 
     return cached_model(f"{space}-{method}-s{seed}-{n_iters}", spec, train,
-                        cache_dir=cache_dir)
+                        sources=["lfdbook.chapters.baxter_obstacle"], cache_dir=cache_dir)
 
 
 def _train_worker(args) -> None:
-    import torch
-
-    torch.set_num_threads(1)
     method, space, n_iters, seed, cache_dir = args
     train_model(method, space, n_iters=n_iters, seed=seed, cache_dir=cache_dir)
 
@@ -410,9 +406,10 @@ def train_models(seeds, *, n_iters: int, processes: int = 1,
     """Every (method, space, seed) network, ``{(method, space, seed): model}``.
 
     With ``processes > 1`` (and a cache) the trainings run in one-thread worker processes
-    first and are then loaded from the cache, so a result never depends on ``processes``.
+    (:func:`lfdbook.runner.run_jobs`) first and are then loaded from the cache, so a result
+    never depends on ``processes``.
     """
-    import multiprocessing as mp
+    from lfdbook.runner import run_jobs
 
     seeds = [check_seed(s) for s in seeds]
     if not seeds:
@@ -421,8 +418,7 @@ def train_models(seeds, *, n_iters: int, processes: int = 1,
     jobs = [(m, s, n_iters, seed, None if cache_dir is None else str(cache_dir))
             for seed in seeds for s in SPACES for m in METHODS]
     if processes > 1 and cache_dir is not None:
-        with mp.get_context("spawn").Pool(min(processes, len(jobs))) as pool:
-            pool.map(_train_worker, jobs, chunksize=1)
+        run_jobs(_train_worker, jobs, processes=processes, desc="trainings", progress=False)
     return {(m, s, seed): train_model(m, s, n_iters=n_iters, seed=seed, cache_dir=cache_dir)
             for m, s, _, seed, _ in jobs}
 

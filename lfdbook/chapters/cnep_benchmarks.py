@@ -39,7 +39,6 @@ Grid runs (:func:`run_grid`)
 
 from __future__ import annotations
 
-import hashlib
 import json
 import time
 from pathlib import Path
@@ -89,6 +88,8 @@ N_EXAMPLES = 3
 
 #: Where :func:`run_grid` caches finished trainings.
 CACHE_DIR = paths.CACHE_DIR / "cnep"
+#: The modules whose source (with everything they import) keys a cached result.
+SOURCES = ("lfdbook.chapters.cnep_benchmarks",)
 
 
 def recipe_for(dataset: str) -> dict:
@@ -305,76 +306,90 @@ def _curve_worker(args) -> dict:
 
 
 def budget_curves(jobs, every: int, processes: int = 2) -> list[dict]:
-    """:func:`budget_curve` for several jobs in one-thread worker processes."""
-    import multiprocessing as mp
+    """:func:`budget_curve` for several jobs in one-thread worker processes
+    (:func:`lfdbook.runner.run_jobs`)."""
+    from lfdbook.runner import run_jobs
 
     jobs = [check_job(j) for j in jobs]
     if not jobs:
         raise ValueError("jobs is empty")
-    if processes <= 1 or len(jobs) == 1:
-        return [budget_curve(j, every) for j in jobs]
-    with mp.get_context("spawn").Pool(min(processes, len(jobs))) as pool:
-        return pool.map(_curve_worker, [(j, every) for j in jobs], chunksize=1)
+    return run_jobs(_curve_worker, [(j, every) for j in jobs], processes=max(1, processes),
+                    desc="budget curves", progress=False)
 
 
 # -- many trainings -------------------------------------------------------------------------------
-def job_key(job: dict) -> str:
-    """A stable file name for a job's cached result."""
+def job_name(job: dict) -> str:
+    """A readable prefix of a job's cache entry (dataset, method, K, seed, iterations)."""
     job = check_job(job)
-    text = json.dumps(job, sort_keys=True)
-    digest = hashlib.sha1(text.encode()).hexdigest()[:12]
     k = f"K{job['n_experts']}_" if "n_experts" in job else ""
-    return f"{job['dataset']}_{job['method']}_{k}s{job['seed']}_{job['n_iters']}_{digest}"
+    return f"{job['dataset']}_{job['method']}_{k}s{job['seed']}_{job['n_iters']}"
+
+
+def job_cache_key(job: dict) -> dict:
+    """Everything that decides a job's result besides the source: the job, the network's config
+    (none for Stable MP, whose settings are in its source), the recipe and the digest of the
+    bytes of the training and validation sets and the saved tests."""
+    import torch
+
+    from lfdbook.cache import data_digest
+
+    job = check_job(job)
+    dataset = job["dataset"]
+    train, val = cnep_protocol.cnep_dataset(dataset)
+    tests = cnep_protocol.tests_for(dataset)
+    config = None
+    if job["method"] != "Stable MP":
+        with torch.random.fork_rng(devices=[]):  # building a network draws from the RNG
+            config = make_model(job["method"], dataset, job.get("n_experts")).config()
+    return {"job": job, "config": config, "recipe": recipe_for(dataset),
+            "data": data_digest([(d.Y, d.t, d.labels) for d in (train, val)], tests)}
+
+
+def _save_json(folder: Path, result: dict) -> None:
+    (folder / "result.json").write_text(json.dumps(result))
+
+
+def _load_json(folder: Path) -> dict:
+    return json.loads((folder / "result.json").read_text())
+
+
+def cached_train_job(job: dict, cache_dir: str | Path | None = CACHE_DIR) -> dict:
+    """:func:`train_job`, its result kept in ``cache_dir`` (``None``: not kept).
+
+    The result is read back only when the job, the network's config, the recipe, the data
+    and the source of this module (and of everything it imports) are unchanged
+    (:func:`job_cache_key`, :func:`lfdbook.cache.train_or_load`).
+    """
+    from lfdbook.cache import train_or_load
+
+    job = check_job(job)
+    return train_or_load(job_name(job), job_cache_key(job), lambda: train_job(job),
+                         save=_save_json, load=_load_json, sources=SOURCES,
+                         cache_dir=cache_dir)
 
 
 def _worker(args) -> dict:
-    import torch
-
     job, cache_dir = args
-    torch.set_num_threads(1)
-    if cache_dir is not None:
-        path = Path(cache_dir) / f"{job_key(job)}.json"
-        if path.is_file():
-            return json.loads(path.read_text())
-    out = train_job(job)
-    if cache_dir is not None:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(".tmp")
-        tmp.write_text(json.dumps(out))
-        tmp.replace(path)
-    return out
+    return cached_train_job(job, cache_dir)
 
 
 def run_grid(jobs, *, processes: int = 2, cache_dir: str | Path | None = CACHE_DIR,
              progress: bool = True) -> list[dict]:
-    """Run :func:`train_job` for every job in ``processes`` one-thread worker processes.
+    """Run :func:`train_job` for every job in ``processes`` one-thread worker processes
+    (:func:`lfdbook.runner.run_jobs`).
 
     Results come back in the order of ``jobs``.  With ``cache_dir`` (default
-    :data:`CACHE_DIR`; ``None`` disables it) each result is written to
-    ``<cache_dir>/<job_key>.json`` and read back instead of retrained next time.
+    :data:`CACHE_DIR`; ``None`` disables it) each result is kept (:func:`cached_train_job`) and
+    read back instead of retrained next time.
     """
-    import multiprocessing as mp
+    from lfdbook.runner import run_jobs
 
     jobs = [check_job(j) for j in jobs]
     if not jobs:
         raise ValueError("jobs is empty")
     processes = check_positive_int("processes", processes)
     args = [(j, None if cache_dir is None else str(cache_dir)) for j in jobs]
-    results: list[dict | None] = [None] * len(jobs)
-    from tqdm.auto import tqdm
-
-    bar = tqdm(total=len(jobs), desc="trainings", unit="run", disable=not progress)
-    if processes == 1 or len(jobs) == 1:
-        for i, a in enumerate(args):
-            results[i] = _worker(a)
-            bar.update(1)
-    else:
-        with mp.get_context("spawn").Pool(min(processes, len(jobs))) as pool:
-            for i, res in enumerate(pool.imap(_worker, args, chunksize=1)):
-                results[i] = res
-                bar.update(1)
-    bar.close()
-    return results  # type: ignore[return-value]
+    return run_jobs(_worker, args, processes=processes, desc="trainings", progress=progress)
 
 
 # -- the classical baselines ---------------------------------------------------------------------
@@ -587,10 +602,12 @@ def table_jobs(table: str, profile: str) -> list[dict]:
 
 def all_jobs(profile: str) -> list[dict]:
     """Every distinct training of the chapter under ``profile``, Table 4.1's first."""
+    from lfdbook.cache import canonical_json
+
     seen, out = set(), []
     for table in ("4.1", "4.2", "4.3"):
         for job in table_jobs(table, profile):
-            key = job_key(job)
+            key = canonical_json(check_job(job), name="job")
             if key not in seen:
                 seen.add(key)
                 out.append(job)
