@@ -89,15 +89,15 @@ def test_a_briefly_trained_cnep_runs_through_the_pipeline(demos):
 
 
 def test_the_cache_key_covers_the_network_and_the_normalisation(demos, monkeypatch):
-    from lfdbook.cache import cache_key as spec_key
+    from lfdbook.cache import cache_key
 
     spec = bo.training_spec("CNEP", "joint", n_iters=100, seed=0)
     assert spec["model"] == bo.make_model("CNEP").config()
     assert spec["model"]["n_experts"] == bo.N_EXPERTS and "loss_weights" in spec["model"]
     assert spec["schedule"] == {"cosine": bo.LR_FINAL_FRACTION}
-    key = spec_key(**spec)
+    key = cache_key(**spec)
     monkeypatch.setitem(bo.SCALE_FLOOR, "joint", np.full(7, 0.03))
-    assert spec_key(**bo.training_spec("CNEP", "joint", n_iters=100, seed=0)) != key
+    assert cache_key(**bo.training_spec("CNEP", "joint", n_iters=100, seed=0)) != key
     monkeypatch.setattr(bo, "N_EXPERTS", 3)
     assert bo.training_spec("CNEP", "joint", n_iters=100, seed=0)["model"]["n_experts"] == 3
     monkeypatch.setattr(bo, "LR_FINAL_FRACTION", 0.1)

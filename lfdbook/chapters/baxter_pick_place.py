@@ -39,7 +39,6 @@ with ``mj_step``.
 from __future__ import annotations
 
 import functools
-import hashlib
 import json
 import time
 from dataclasses import dataclass, field
@@ -863,7 +862,6 @@ class PCAFeatures:
 
 # ----------------------------------------------------------------------------- the dataset
 CACHE_DIR = paths.CACHE_DIR / "baxter_pick_place"
-CACHE_VERSION = 3
 
 
 @dataclass
@@ -924,7 +922,7 @@ def pick_place_dataset(n_per_scenario: int = 10, n_steps: int = N_STEPS, n_compo
     if isinstance(n_per_scenario, bool) or not isinstance(n_per_scenario, int) or \
             n_per_scenario < 1:
         raise ValueError(f"n_per_scenario must be a positive integer, got {n_per_scenario!r}")
-    from lfdbook.nav.learning import spec_key as _key
+    from lfdbook.cache import data_digest, train_or_load
 
     start = time.perf_counter()
     rng = np.random.default_rng(data_seed)
@@ -936,17 +934,14 @@ def pick_place_dataset(n_per_scenario: int = 10, n_steps: int = N_STEPS, n_compo
         raise RuntimeError(f"scripted demonstrations {failed} did not place the glass or "
                            f"collided")
     qpos = np.stack([ep.qpos() for ep in episodes])
-    spec = {"qpos": hashlib.sha1(np.ascontiguousarray(qpos.round(9)).tobytes()).hexdigest(),
+    spec = {"qpos": data_digest(qpos),
             "size": [IMAGE_W, IMAGE_H], "hide": [int(g) for g in CAMERA_HIDE],
-            "camera": CAMERA, "crops": [list(CROP_GLASS), list(CROP_RACK)], "v": CACHE_VERSION}
-    path = None if cache_dir is None else Path(cache_dir) / f"images-{_key(spec)}.npz"
-    if path is not None and path.exists():
-        images = np.load(path)["images"]
-    else:
-        images = np.stack([episode_images(ep) for ep in episodes])
-        if path is not None:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            np.savez_compressed(path, images=images)
+            "camera": CAMERA, "crops": [list(CROP_GLASS), list(CROP_RACK)]}
+    images = train_or_load(
+        "images", spec, lambda: np.stack([episode_images(ep) for ep in episodes]),
+        save=lambda folder, im: np.savez_compressed(folder / "images.npz", images=im),
+        load=lambda folder: np.load(folder / "images.npz")["images"],
+        sources=["lfdbook.chapters.baxter_pick_place"], cache_dir=cache_dir)
     feats = PCAFeatures(n_components, seed=data_seed, tiles=tiles,
                         regions=view_regions() if regions == "crops" else regions)
     feats.fit(images.reshape(-1, *images.shape[2:]))
@@ -1089,11 +1084,18 @@ def train_cnep(data: PickPlaceData, *, n_iters: int, seed: int = 0, width: int =
 
     import torch
 
+    from lfdbook.cache import data_digest, train_or_load
     from lfdbook.data.demonstrations import Demonstrations, Normaliser
     from lfdbook.models.cnep import gate_information
-    from lfdbook.nav.learning import cache_path, cached_model
     from lfdbook.seeding import check_seed
-    from lfdbook.training import cosine_schedule, fit
+    from lfdbook.training import (
+        MODEL_FILE,
+        cosine_schedule,
+        fit,
+        load_model,
+        model_sources,
+        save_checkpoint,
+    )
     from lfdbook.validation import check_positive_float, check_positive_int
 
     if not isinstance(data, PickPlaceData):
@@ -1130,24 +1132,19 @@ def train_cnep(data: PickPlaceData, *, n_iters: int, seed: int = 0, width: int =
         context = gamma_norm.transform(raw)
     demos = Demonstrations(norm.transform(data.sm), t=data.episodes[0].t, labels=data.labels,
                            context=context)
-    spec = {"sm": hashlib.sha1(np.ascontiguousarray(data.sm).tobytes()).hexdigest()[:16],
-            "iters": n_iters, "seed": seed, "width": width, "bs": batch_size, "n_max": n_max,
-            "m_max": m_max, "lr": lr, "phase": phase, "pe": PE_SIZE if phase != "linear" else 0,
-            "gain": gains[0] if gains[0] == gains[1] else list(gains), "experts": N_EXPERTS,
-            "schedule": "cosine", "shared_times": True, "v": CACHE_VERSION}
-    if gamma != "none":  # (absent for "none": earlier cache entries stay valid)
-        spec["gamma"] = gamma
-        if not gamma_to_encoder:
-            spec["gamma_to_encoder"] = False
     noise = None
-    if max(pn) > 0:  # (absent without noise: earlier cache entries stay valid)
-        spec["pose_noise"] = pn[0] if pn[0] == pn[1] else list(pn)
+    if max(pn) > 0:
         noise = np.zeros(data.sm.shape[-1])  # on the normalised pose: position, quaternion
         noise[data.n_features:data.n_features + 3] = pn[0]
         noise[data.n_features + 3:data.n_features + 7] = pn[1]
-    if restarts > 1:  # (absent without restarts: earlier cache entries stay valid)
-        spec.update(restarts=restarts, check_iters=check_iters,
-                    min_information=MIN_GATE_INFORMATION, stride=RESTART_STRIDE)
+    spec = {"demos": data_digest(demos.Y, demos.t, demos.context, demos.labels),
+            "iters": n_iters, "seed": seed, "width": width, "bs": batch_size, "n_max": n_max,
+            "m_max": m_max, "lr": lr, "phase": phase, "pe": PE_SIZE if phase != "linear" else 0,
+            "gain": list(gains), "experts": N_EXPERTS, "schedule": "cosine",
+            "shared_times": True, "gamma": gamma, "gamma_to_encoder": bool(gamma_to_encoder),
+            "pose_noise": list(pn), "restarts": restarts,
+            "check_iters": check_iters if restarts > 1 else None,
+            "min_information": MIN_GATE_INFORMATION, "stride": RESTART_STRIDE}
     selection = None
 
     def run(model, s, **kw):
@@ -1187,15 +1184,23 @@ def train_cnep(data: PickPlaceData, *, n_iters: int, seed: int = 0, width: int =
         selection = {"candidates": found, "chosen": s, "check_iters": check_iters}
         return model
 
+    def save(folder, product):  # the checkpoint and the restarts' selection record
+        save_checkpoint(folder / MODEL_FILE, product[0])
+        if product[1] is not None:
+            (folder / "selection.json").write_text(json.dumps(product[1]))
+
+    def load(folder):
+        record = folder / "selection.json"
+        return (load_model(folder / MODEL_FILE),
+                json.loads(record.read_text()) if record.exists() else None)
+
+    def build():
+        model = train()  # sets selection when it restarts
+        return model, selection
+
     start = time.perf_counter()
-    model = cached_model("cnep", spec, train, cache_dir=cache_dir)
-    if restarts > 1 and cache_dir is not None:  # the selection record beside the checkpoint
-        path = cache_path("cnep", spec, cache_dir)
-        record = path.with_name(path.name + ".selection.json")
-        if selection is not None:
-            record.write_text(json.dumps(selection))
-        elif record.exists():
-            selection = json.loads(record.read_text())
+    model, selection = train_or_load("cnep", spec, build, save=save, load=load,
+                                     sources=model_sources(train), cache_dir=cache_dir)
     return TrainedCNEP(model.eval(), norm, data.n_features, time.perf_counter() - start, seed,
                        n_iters, data.features, gamma, gamma_norm, selection)
 

@@ -108,11 +108,8 @@ def run_bimodal(kind: str, *, n_iters: int, seed: int = 0, phase: str = "positio
 
 
 def _run_bimodal_scores(args) -> dict:
-    """Worker for :func:`compare_bimodal`: one training on one thread, scores only."""
-    import torch
-
+    """Worker for :func:`compare_bimodal`: one training, scores only."""
     kind, n_iters, seed, phase = args
-    torch.set_num_threads(1)
     run = run_bimodal(kind, n_iters=n_iters, seed=seed, phase=phase)
     run.pop("model")
     run["mad_per_test"] = run["mad_per_test"].tolist()
@@ -125,12 +122,10 @@ def compare_bimodal(n_iters: int, seeds=(0, 1, 2), *, kinds=("CNEP", "CNMP"),
 
     The runs go to ``processes`` worker processes with one thread each: at the thesis' batch
     size a step is mostly framework overhead, so two one-thread trainings side by side finish in
-    about the time of one two-thread training.
+    about the time of one two-thread training (:func:`lfdbook.runner.run_jobs`).
     """
-    import multiprocessing as mp
+    from lfdbook.runner import run_jobs
 
     jobs = [(kind, n_iters, seed, phase) for seed in seeds for kind in kinds]
-    if processes <= 1:
-        return [_run_bimodal_scores(job) for job in jobs]
-    with mp.get_context("spawn").Pool(processes) as pool:
-        return pool.map(_run_bimodal_scores, jobs)
+    return run_jobs(_run_bimodal_scores, jobs, processes=max(1, processes), desc="trainings",
+                    progress=False)

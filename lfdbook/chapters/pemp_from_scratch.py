@@ -254,10 +254,7 @@ def example_test_indices(setup: PeriodicSetup, n_obs=(5, 20)) -> list[int]:
 
 
 def _grid_worker(job: dict) -> dict:
-    """One training on one thread; returns JSON-friendly results (no model)."""
-    import torch
-
-    torch.set_num_threads(1)
+    """One training; returns JSON-friendly results (no model)."""
     job = dict(job)
     setup = periodic_setup(job.pop("set"), **job.pop("setup", {}))
     kind = job.pop("kind")
@@ -278,9 +275,9 @@ def run_periodic_grid(jobs, processes: int = 2) -> list[dict]:
     ``size``, ``eval_every``, recipe overrides and ``setup`` (keyword arguments of
     :func:`periodic_setup`).  Results come back in the order of ``jobs`` with per-test scores
     and histories as lists.  Small networks spend most of a step in framework overhead, so two
-    one-thread trainings side by side take about as long as one.
+    one-thread trainings side by side take about as long as one (:func:`lfdbook.runner.run_jobs`).
     """
-    import multiprocessing as mp
+    from lfdbook.runner import run_jobs
 
     jobs = [dict(j) for j in jobs]
     if not jobs:
@@ -290,10 +287,7 @@ def run_periodic_grid(jobs, processes: int = 2) -> list[dict]:
         if missing:
             raise ValueError(f"jobs[{j}] lacks {sorted(missing)}")
     processes = check_positive_int("processes", processes)
-    if processes == 1 or len(jobs) == 1:
-        return [_grid_worker(job) for job in jobs]
-    with mp.get_context("spawn").Pool(min(processes, len(jobs))) as pool:
-        return pool.map(_grid_worker, jobs, chunksize=1)
+    return run_jobs(_grid_worker, jobs, processes=processes, desc="trainings", progress=False)
 
 
 # -- the contextual ProMP ---------------------------------------------------------------------
