@@ -25,6 +25,8 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import multiprocessing as mp
+import os
+import sys
 from collections.abc import Callable, Iterable
 from typing import TypeVar
 
@@ -37,14 +39,18 @@ R = TypeVar("R")
 
 
 def set_threads(threads: int | None) -> None:
-    """Set torch's intra-op threads (nothing when ``threads`` is None or torch is absent)."""
+    """Run this process's jobs on ``threads`` threads (nothing when ``threads`` is None).
+
+    Sets ``OMP_NUM_THREADS`` (which torch reads when a job imports it) and, when torch is
+    already imported, ``torch.set_num_threads``; a worker does not import torch for a job that
+    does not need it.
+    """
     if threads is None:
         return
-    try:
-        import torch
-    except ImportError:  # a numpy-only job
-        return
-    torch.set_num_threads(threads)
+    os.environ["OMP_NUM_THREADS"] = str(threads)
+    torch = sys.modules.get("torch")
+    if torch is not None:
+        torch.set_num_threads(threads)
 
 
 class SerialExecutor(cf.Executor):
@@ -57,7 +63,13 @@ class SerialExecutor(cf.Executor):
 
     def submit(self, fn, /, *args, **kwargs):
         if not self._threads_set:
-            set_threads(self.threads)
+            if self.threads is not None:
+                try:  # (this process's environment is left alone)
+                    import torch
+                except ImportError:  # a numpy-only job
+                    pass
+                else:
+                    torch.set_num_threads(self.threads)
             self._threads_set = True
         future: cf.Future = cf.Future()
         try:
