@@ -200,8 +200,10 @@ def test_trained_detector_caches(tmp_path):
     rows = goal_rows(2000, np.random.default_rng(0))
     a = fl.trained_detector("gan", "smoke", seed=0, rows=rows, cache_dir=tmp_path,
                             progress=False, hidden=(16, 16))
-    files = sorted(p.name for p in tmp_path.iterdir())
-    assert len(files) == 2 and files[0].startswith("failure-gan-")
+    (entry,) = tmp_path.iterdir()
+    assert entry.name.startswith("failure-gan-")
+    assert sorted(p.name for p in entry.iterdir()) == ["detector.json", "detector.pt",
+                                                        "key.json"]
     b = fl.trained_detector("gan", "smoke", seed=0, rows=rows, cache_dir=tmp_path,
                             progress=False, hidden=(16, 16))
     np.testing.assert_array_equal(a.score(rows[:20]), b.score(rows[:20]))
