@@ -9,9 +9,9 @@ the same, so a cache can never serve a stale result:
   recipe, the seed, ...);
 * :func:`data_digest` -- a hash of the exact bytes (dtype, shape and values) of the training
   data, so a one-ulp change misses;
-* :func:`source_digest` -- a hash of the source text of the modules that make the product and of
-  every ``lfdbook`` module they import, transitively, so an edit to a model or to the simulator
-  misses;
+* :func:`lfdbook.sources.source_digest` -- a hash of the source text of the modules that make
+  the product and of every ``lfdbook`` module they import, transitively, so an edit to a model
+  or to the simulator misses;
 * :func:`train_or_load` -- builds the product or loads it back.  The entry is a folder
   ``<cache_dir>/<name>-<key>`` written atomically (a temporary folder renamed into place) with a
   ``key.json`` that records the key parts.
@@ -23,7 +23,6 @@ imports only the standard library and numpy (tensors are recognised without impo
 
 from __future__ import annotations
 
-import ast
 import dataclasses
 import hashlib
 import json
@@ -39,18 +38,16 @@ from typing import TypeVar
 import numpy as np
 
 from lfdbook import paths
+from lfdbook.sources import source_digest
 
 __all__ = ["CACHE_DIR", "KEY_FILE", "cache_key", "canonical_json", "data_digest", "entry_parts",
-           "entry_path", "is_cached", "module_files", "source_digest", "train_or_load"]
+           "entry_path", "is_cached", "train_or_load"]
 
 #: The root of every cache (``build/cache``); each chapter keeps its entries in a sub-folder.
 CACHE_DIR = paths.CACHE_DIR
 
 #: The file in each entry that records its key parts.
 KEY_FILE = "key.json"
-
-#: The package whose modules :func:`source_digest` follows.
-PACKAGE = "lfdbook"
 
 T = TypeVar("T")
 
@@ -161,99 +158,6 @@ def data_digest(*objects) -> str:
     for i, obj in enumerate(objects):
         h.update(f"#{i}:".encode())
         _feed(h, obj, f"objects[{i}]")
-    return h.hexdigest()
-
-
-# -- source --------------------------------------------------------------------------------------
-def _read_source(path: Path) -> str:
-    """The text of one source file (tests replace this to simulate an edit)."""
-    return path.read_text(encoding="utf-8")
-
-
-def _module_file(module: str, root: Path) -> Path | None:
-    base = root.joinpath(*module.split("."))
-    for cand in (base.with_suffix(".py"), base / "__init__.py"):
-        if cand.is_file():
-            return cand
-    return None
-
-
-def _imports(module: str, path: Path, text: str, root: Path) -> set[str]:
-    """The ``lfdbook`` modules that ``module`` imports anywhere in its text (lazy imports too)."""
-    try:
-        tree = ast.parse(text, filename=str(path))
-    except SyntaxError as exc:
-        raise ValueError(f"cannot parse {path}: {exc}") from None
-    is_pkg = path.name == "__init__.py"
-    package = module if is_pkg else module.rpartition(".")[0]
-    out: set[str] = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            names = [a.name for a in node.names]
-        elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                parts = package.split(".")
-                up = parts[:len(parts) - (node.level - 1)] if node.level > 1 else parts
-                base = ".".join(up + ([node.module] if node.module else []))
-            else:
-                base = node.module or ""
-            names = [base] + [f"{base}.{a.name}" for a in node.names if a.name != "*"]
-        else:
-            continue
-        for name in names:
-            if name == PACKAGE or name.startswith(PACKAGE + "."):
-                if _module_file(name, root) is not None:
-                    out.add(name)
-    out.discard(module)
-    return out
-
-
-_IMPORTS: dict[tuple[str, str, str], frozenset[str]] = {}  # parsed once per text
-
-
-def module_files(*modules: str, root: str | Path | None = None) -> dict[str, Path]:
-    """``{module: file}`` for ``modules`` and every ``lfdbook`` module they import, transitively.
-
-    ``from lfdbook.x import y`` counts ``lfdbook.x`` and, when it is a module, ``lfdbook.x.y``;
-    parent packages are not added unless imported by name.  ``root`` is the folder that holds
-    the ``lfdbook`` package (default: this clone).
-    """
-    root = paths.REPO_ROOT if root is None else Path(root)
-    if not modules:
-        raise ValueError("modules is empty: name the modules that make the product")
-    todo = []
-    for m in modules:
-        if not isinstance(m, str) or not (m == PACKAGE or m.startswith(PACKAGE + ".")):
-            raise ValueError(f"modules must be names of {PACKAGE} modules, got {m!r}")
-        todo.append(m)
-    found: dict[str, Path] = {}
-    while todo:
-        m = todo.pop()
-        if m in found:
-            continue
-        path = _module_file(m, root)
-        if path is None:
-            raise ValueError(f"modules: no module {m!r} under {root}")
-        found[m] = path
-        text = _read_source(path)
-        memo = (m, str(root), hashlib.sha256(text.encode()).hexdigest())
-        if memo not in _IMPORTS:
-            _IMPORTS[memo] = frozenset(_imports(m, path, text, root))
-        todo.extend(_IMPORTS[memo] - set(found))
-    return dict(sorted(found.items()))
-
-
-def source_digest(*modules: str, root: str | Path | None = None) -> str:
-    """The sha256 (hex) of the source text of ``modules`` and of the ``lfdbook`` modules they
-    import, transitively (:func:`module_files`).
-
-    Editing any of those files (a model, the simulator, a trainer) changes the digest, so a
-    cache keyed by it misses.
-    """
-    h = hashlib.sha256()
-    for name, path in module_files(*modules, root=root).items():
-        h.update(f"{name}:".encode())
-        h.update(hashlib.sha256(_read_source(path).encode()).digest())
     return h.hexdigest()
 
 

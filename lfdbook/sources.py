@@ -115,8 +115,16 @@ def module_imports(name: str, root: Path = REPO_ROOT) -> set[str]:
     path = module_path(name, root)
     if path is None:
         raise ValueError(f"name: no module {name!r} under {root}")
-    return imports_in_source(path.read_text(), name, is_package=path.name == "__init__.py",
-                             root=root) - {name}
+    stat = path.stat()
+    memo = (name, str(path), stat.st_mtime_ns, stat.st_size)
+    if memo not in _IMPORTS:
+        _IMPORTS[memo] = frozenset(imports_in_source(
+            path.read_text(), name, is_package=path.name == "__init__.py", root=root) - {name})
+    return set(_IMPORTS[memo])
+
+
+#: Parsed imports, per module file and its modification time (parsing is the slow part).
+_IMPORTS: dict[tuple, frozenset[str]] = {}
 
 
 def transitive_modules(names: Iterable[str], root: Path = REPO_ROOT) -> list[str]:
@@ -136,10 +144,15 @@ def transitive_modules(names: Iterable[str], root: Path = REPO_ROOT) -> list[str
     return sorted(seen)
 
 
+def read_bytes(path: Path) -> bytes:
+    """The bytes of one source file, as every digest here reads them."""
+    return Path(path).read_bytes()
+
+
 def _digest(paths: Iterable[tuple[str, Path]]) -> str:
     h = hashlib.sha256()
     for label, path in paths:
-        data = path.read_bytes()
+        data = read_bytes(path)
         h.update(f"{label}\0{len(data)}\0".encode())
         h.update(data)
     return h.hexdigest()
@@ -153,6 +166,9 @@ def source_digest(*names: str | Iterable[str], root: Path = REPO_ROOT) -> str:
         flat += [item] if isinstance(item, str) else list(item)
     if not flat:
         raise ValueError("source_digest needs at least one module name")
+    for name in flat:
+        if not isinstance(name, str) or name.partition(".")[0] != PACKAGE:
+            raise ValueError(f"names must be {PACKAGE} modules, got {name!r}")
     modules = transitive_modules(flat, root)
     return _digest((m, module_path(m, root)) for m in modules)
 

@@ -1,11 +1,12 @@
 """The one train-or-load cache (lfdbook.cache): keys, digests, entries."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from lfdbook import cache
+from lfdbook import cache, sources
 
 
 def _build_counter():
@@ -74,30 +75,31 @@ def test_the_data_digest_reads_tensors_as_arrays():
 
 
 def _edit(monkeypatch, filename, extra):
-    real = cache._read_source
+    """Make every digest read ``filename`` with ``extra`` appended (an edit, without writing)."""
+    real = sources.read_bytes
 
     def read(path):
-        text = real(path)
-        return text + extra if path.as_posix().endswith(filename) else text
+        data = real(path)
+        return data + extra.encode() if Path(path).as_posix().endswith(filename) else data
 
-    monkeypatch.setattr(cache, "_read_source", read)
+    monkeypatch.setattr(sources, "read_bytes", read)
 
 
 def test_an_edit_to_a_model_module_changes_the_digest_of_what_imports_it(monkeypatch):
-    files = cache.module_files("lfdbook.models.registry")
+    files = sources.transitive_modules(["lfdbook.models.registry"])
     assert "lfdbook.models.cnp" in files and "lfdbook.validation" in files
-    before = cache.source_digest("lfdbook.models.registry")
-    unrelated = cache.source_digest("lfdbook.nav.sfm")
+    before = sources.source_digest("lfdbook.models.registry")
+    unrelated = sources.source_digest("lfdbook.nav.sfm")
     _edit(monkeypatch, "lfdbook/models/cnp.py", "\n# an edit\n")
-    assert cache.source_digest("lfdbook.models.registry") != before
-    assert cache.source_digest("lfdbook.nav.sfm") == unrelated
+    assert sources.source_digest("lfdbook.models.registry") != before
+    assert sources.source_digest("lfdbook.nav.sfm") == unrelated
 
 
 def test_an_edit_to_the_simulator_misses_the_demonstration_cache(monkeypatch, tmp_path):
     from lfdbook.nav.learning import SFM_SOURCES
 
-    assert "lfdbook.nav.sfm" in cache.module_files(*SFM_SOURCES)
-    assert "lfdbook.nav.world" in cache.module_files(*SFM_SOURCES)
+    assert "lfdbook.nav.sfm" in sources.transitive_modules(SFM_SOURCES)
+    assert "lfdbook.nav.world" in sources.transitive_modules(SFM_SOURCES)
     calls, build = _build_counter()
     args = dict(save=_save, load=_load, sources=SFM_SOURCES, cache_dir=tmp_path)
     cache.train_or_load("demos", {"n": 3}, build, **args)
@@ -180,10 +182,10 @@ def test_bad_arguments_name_themselves(tmp_path):
         cache.train_or_load("a", {}, lambda: 1, **{**args, "sources": []})
     with pytest.raises(TypeError, match="sources"):
         cache.train_or_load("a", {}, lambda: 1, **{**args, "sources": "lfdbook.cache"})
-    with pytest.raises(ValueError, match="modules"):
-        cache.source_digest("numpy")
+    with pytest.raises(ValueError, match="lfdbook modules"):
+        sources.source_digest("numpy")
     with pytest.raises(ValueError, match="no module"):
-        cache.source_digest("lfdbook.no_such_module")
+        sources.source_digest("lfdbook.no_such_module")
     with pytest.raises(TypeError, match="cache_dir"):
         cache.train_or_load("a", {}, lambda: 1, **{**args, "cache_dir": 3})
 

@@ -64,7 +64,7 @@ def sfm_demonstrations(n: int = 1500, seed: int = 0, *,
     """The first ``n`` SFM demonstrations of stream ``seed`` (thesis Appendix A.2), cached.
 
     The cache key holds ``n``, ``seed`` and the source digest of :data:`SFM_SOURCES`
-    (:func:`lfdbook.cache.source_digest`), so an edit to the simulator records the set again.
+    (:func:`lfdbook.sources.source_digest`), so an edit to the simulator records the set again.
     A smaller ``n`` is a prefix of a larger one (see ``simulate_sfm_demonstrations``), so a cached
     larger set of the same seed and source answers a smaller request.
     """
