@@ -111,7 +111,7 @@ plt.show()
 #   (each demonstration one 200-dimensional vector, reduced by PCA so that EM is well posed),
 #   conditioned on the entries at the observed times. 1 to 12 components.
 # * **GMR with time input**, the textbook kind: a mixture over points $(t, y)$, regressed on
-#   $t$, its component weights updated by the observations (`lfdbook.baselines.classical.TimeGMR`).
+#   $t$, its component weights updated by the observations (`lfdbook.baselines.gmm_gmr.TimeGMR`).
 #   4 to 20 components.
 
 # %%

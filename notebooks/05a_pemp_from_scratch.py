@@ -40,6 +40,7 @@ import numpy as np
 import torch
 
 import lfdbook
+from lfdbook.baselines.promp import ProMP
 from lfdbook.chapters import pemp_from_scratch as px
 from lfdbook.models.cnp import CNMP
 from lfdbook.models.pemp import PEMP
@@ -212,13 +213,13 @@ promp_start = time.perf_counter()
 promps = {name: px.promp_baseline(setups[name], cfg["counts"]) for name in cfg["sets"]}
 for name, p in promps.items():
     sweep = p["sweeps"]["validation"]
-    print(f"{name}: validation picks {sweep.count} bases, the oracle {p['sweeps']['oracle'].count}"
+    print(f"{name}: validation picks {sweep.best} bases, the oracle {p['sweeps']['oracle'].best}"
           f" ({p['wall_s']:.0f} s)")
 fig, axes = plt.subplots(1, len(promps), figsize=(5.5 * len(promps), 3), squeeze=False)
 for ax, (name, p) in zip(axes[0], promps.items(), strict=True):
     for label, sw in (("validation tests", p["sweeps"]["validation"]),
                       ("test set (oracle)", p["sweeps"]["oracle"])):
-        ax.semilogy(sw.counts, sw.mse, "o-", ms=3, label=label)
+        ax.semilogy(sw.candidates, sw.score, "o-", ms=3, label=label)
     ax.set_xlabel("basis functions")
     ax.set_ylabel("whole-trajectory MSE")
     ax.set_title(f"ProMP basis sweep, {name} set")
@@ -252,7 +253,7 @@ print(f"all trainings: {train_wall:.0f} s")
 # %%
 for name in cfg["sets"]:
     s = setups[name]
-    chosen = px.ContextualProMP(promps[name]["ProMP"]["count"]).fit(s.train)
+    chosen = ProMP(promps[name]["ProMP"]["count"], contextual=True).fit(s.train)
     nets = {kind: next(r for r in runs if r["kind"] == kind and r["set"] == name
                        and r["size"] == "thesis" and r["seed"] == cfg["seeds"][0])
             for kind in ("PEMP", "CNMP")}

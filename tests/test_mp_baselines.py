@@ -6,21 +6,23 @@ import numpy as np
 import pytest
 from gmr import GMM
 from gmr.gmm import covariance_initialization
-from movement_primitives.promp import ProMP
+from movement_primitives import promp as mp_promp
 from scipy.spatial.distance import pdist
 from scipy.stats import norm
 
-from lfdbook.baselines.classical import (
-    PROMP_BASIS_COUNTS,
-    ProMPBaseline,
+from lfdbook.baselines.gmm_gmr import (
     TimeGMR,
     TrajectoryGMM,
-    condition_weight_gaussian,
     fit_gmm,
     interpolation_matrix,
     mean_pairwise_distance,
     select_gmm_components,
-    select_promp_basis,
+)
+from lfdbook.baselines.promp import (
+    PROMP_BASIS_COUNTS,
+    ProMP,
+    condition_weight_gaussian,
+    sweep_basis_counts,
 )
 from lfdbook.data import synthetic
 from lfdbook.data.demonstrations import Demonstrations
@@ -59,8 +61,8 @@ def _mad(model, demos, tests):
 
 def test_promp_weights_are_movement_primitives_weights():
     demos = _one_mode(5, 40, d_y=2)
-    model = ProMPBaseline(7).fit(demos)
-    ref = ProMP(n_dims=2, n_weights_per_dim=7)
+    model = ProMP(7).fit(demos)
+    ref = mp_promp.ProMP(n_dims=2, n_weights_per_dim=7)
     want = np.stack([ref.weights(demos.t.copy(), y) for y in demos.Y])
     np.testing.assert_allclose(model.weights_, want, atol=1e-8)
     np.testing.assert_allclose(model.weight_mean_, want.mean(axis=0), atol=1e-8)
@@ -71,7 +73,7 @@ def test_promp_weights_are_movement_primitives_weights():
 @pytest.mark.parametrize("obs_var", ["residual", 0.05])
 def test_promp_closed_form_equals_chained_condition_position(obs_var):
     demos = _one_mode(12, 50, d_y=2)
-    model = ProMPBaseline(8, obs_var=obs_var).fit(demos)
+    model = ProMP(8, obs_var=obs_var).fit(demos)
     obs_t = np.array([0.13, 0.5, 1.0])
     obs_y = np.array([[0.7, -0.2], [0.1, 0.3], [0.4, 0.0]])
     slow = model.conditioned_promp(obs_t, obs_y)
@@ -108,7 +110,7 @@ def test_kmeans_start_is_gmrs_without_the_quadratic_cost():
 
 # -- shapes and the models' own limits ---------------------------------------------------------
 
-@pytest.mark.parametrize("make", [lambda: ProMPBaseline(8), lambda: TrajectoryGMM(2),
+@pytest.mark.parametrize("make", [lambda: ProMP(8), lambda: TrajectoryGMM(2),
                                   lambda: TimeGMR(4)])
 def test_fit_predict_shapes_and_seeded_determinism(make):
     demos = _one_mode(16, 40, d_y=2)
@@ -124,7 +126,7 @@ def test_fit_predict_shapes_and_seeded_determinism(make):
 def test_unconditioned_predictions_are_the_models_means():
     demos = _one_mode(16, 40, d_y=1)
     none_t, none_y = np.zeros(0), np.zeros((0, 1))
-    promp = ProMPBaseline(9).fit(demos)
+    promp = ProMP(9).fit(demos)
     np.testing.assert_allclose(promp.predict(none_t, none_y, demos.t),
                                promp.promp().mean_trajectory(demos.t), atol=1e-10)
     # EM's mixture mean is the sample mean of the scores, so the trajectory GMM returns the
@@ -146,7 +148,7 @@ def test_one_mode_both_promp_and_trajectory_gmm_pass_through_the_via_points(d_y)
     obs_t, obs_y = demos.t[obs_idx], truth[obs_idx]
     # ProMP is limited by its basis (fit residual RMS 0.004 with 20 weights, MAD measured
     # 0.010); the trajectory GMM represents the demos exactly (MAD measured 7e-6).
-    for model, tol in ((ProMPBaseline(20).fit(demos), 0.02), (TrajectoryGMM(1).fit(demos), 1e-3)):
+    for model, tol in ((ProMP(20).fit(demos), 0.02), (TrajectoryGMM(1).fit(demos), 1e-3)):
         pred = model.predict(obs_t, obs_y, demos.t)
         np.testing.assert_allclose(pred[obs_idx], obs_y, atol=tol / 4)
         assert np.abs(pred - truth).mean() < tol
@@ -188,9 +190,9 @@ def test_bimodal_via_point_mads(bimodal):
     train, _, tests, _ = bimodal
     means = synthetic.bimodal_mode_means(train.t)
     mode_average = np.abs(means - means.mean(axis=0)).mean()        # 0.521
-    promp8 = _mad(ProMPBaseline(8).fit(train), train, tests)        # measured 0.168
-    weak = _mad(ProMPBaseline(30, obs_var=1.0).fit(train), train, tests)  # measured 0.420
-    promp = ProMPBaseline(30).fit(train)
+    promp8 = _mad(ProMP(8).fit(train), train, tests)        # measured 0.168
+    weak = _mad(ProMP(30, obs_var=1.0).fit(train), train, tests)  # measured 0.420
+    promp = ProMP(30).fit(train)
     prior = protocols.evaluate_via_point_tests(
         lambda ot, oy, qt: promp.predict(ot[:0], oy[:0], qt), train, tests)["mad"].mean()
     # measured 0.524: the unconditioned mean is the average of the modes
@@ -207,28 +209,28 @@ def test_bimodal_via_point_mads(bimodal):
 
 def test_sizes_are_chosen_on_validation_tests(bimodal):
     train, val, _, val_tests = bimodal
-    sweep = select_promp_basis(train, val, val_tests, counts=(8, 15, 30))
+    sweep = sweep_basis_counts(train, val, val_tests, (8, 15, 30), tie_rtol=0.01)
     assert sweep.best == 30 and sweep.model.n_weights_per_dim == 30
-    assert np.all(np.diff(sweep.val_mad) < 0)       # measured 0.169, 0.049, 0.014
+    assert np.all(np.diff(sweep.score) < 0)       # measured 0.169, 0.049, 0.014
     assert set(PROMP_BASIS_COUNTS) <= set(range(8, 31))
     # Measured 2.6e-5, 9.0e-6, 9.0e-6 (8 components a hair lower): the tie goes to 2.
     gmm = select_gmm_components(train, val, val_tests, counts=(1, 2, 8))
-    assert gmm.best == 2 and gmm.val_mad[1] < gmm.val_mad[0] < 1e-3
+    assert gmm.best == 2 and gmm.score[1] < gmm.score[0] < 1e-3
     assert isinstance(gmm.model, TrajectoryGMM) and gmm.model.n_components == 2
     strict = select_gmm_components(train, val, val_tests, counts=(1, 2, 8), tie_rtol=0.0)
-    assert strict.best == strict.candidates[np.argmin(strict.val_mad)]
+    assert strict.best == strict.candidates[np.argmin(strict.score)]
     small = synthetic.bimodal_sinusoids(8, 40, rng=np.random.default_rng(5))
     s_train, s_val = small.split(0.25, seed=0)
     s_tests = protocols.via_point_tests(s_val, synthetic.bimodal_mode_means(s_val.t), 10,
                                         rng=np.random.default_rng(6))
     tg = select_gmm_components(s_train, s_val, s_tests, counts=(2, 6), model_class=TimeGMR)
     assert isinstance(tg.model, TimeGMR) and tg.model.n_components == tg.best == 6
-    assert tg.val_mad[1] < tg.val_mad[0]                # measured 0.739, 0.715
+    assert tg.score[1] < tg.score[0]                # measured 0.739, 0.715
 
 
 # -- bad input -----------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("make", [lambda: ProMPBaseline(8), lambda: TrajectoryGMM(2),
+@pytest.mark.parametrize("make", [lambda: ProMP(8), lambda: TrajectoryGMM(2),
                                   lambda: TimeGMR(3)])
 def test_bad_input_is_rejected(make):
     demos = _one_mode(10, 30, d_y=2)
@@ -256,11 +258,11 @@ def test_bad_input_is_rejected(make):
 
 def test_bad_settings_are_rejected(bimodal):
     with pytest.raises(ValueError, match="n_weights_per_dim"):
-        ProMPBaseline(1)
+        ProMP(1)
     with pytest.raises(ValueError, match="obs_var"):
-        ProMPBaseline(8, obs_var="noise")
+        ProMP(8, obs_var="noise")
     with pytest.raises(ValueError, match="obs_var"):
-        ProMPBaseline(8, obs_var=-1.0)
+        ProMP(8, obs_var=-1.0)
     with pytest.raises(ValueError, match="explained_variance"):
         TrajectoryGMM(2, explained_variance=1.5)
     with pytest.raises(ValueError, match="init_params"):
@@ -273,12 +275,72 @@ def test_bad_settings_are_rejected(bimodal):
         TrajectoryGMM(12).fit(_one_mode(10, 20))
     train, val, tests, val_tests = bimodal
     with pytest.raises(TypeError, match="val_tests"):
-        select_promp_basis(train, val, [], counts=(8,))
+        sweep_basis_counts(train, val, [], counts=(8,))
     with pytest.raises(ValueError, match="validation set"):
-        select_promp_basis(train, val, tests, counts=(8,))   # drawn from the 128 training demos
+        sweep_basis_counts(train, val, tests, counts=(8,))   # drawn from the 128 training demos
     with pytest.raises(ValueError, match="counts"):
-        select_promp_basis(train, val, val_tests, counts=())
+        sweep_basis_counts(train, val, val_tests, counts=())
     with pytest.raises(TypeError, match="model_class"):
-        select_gmm_components(train, val, val_tests, model_class=ProMPBaseline)
+        select_gmm_components(train, val, val_tests, model_class=ProMP)
     with pytest.raises(ValueError, match="counts"):
         select_gmm_components(train, val, val_tests, counts=[0])
+
+
+# -- one ProMP for both tables ---------------------------------------------------------------------
+
+#: Recorded with the two former classes (``ProMPBaseline`` of Table 4.1, ``ContextualProMP`` of
+#: Table 5.1) and their two sweeps, before they became :class:`ProMP` and one sweep.
+_PLAIN_SWEEP = (
+    [0.1638419008796878, 0.04548881663719667, 0.011163398073202446])
+_PLAIN_PRED = (
+    [0.02871833640698171, 0.9707589918570032, 1.5792685894134202, 1.5225629374576455,
+     0.878247727388469, -0.016032093856851337, -0.8972181678248409, -1.4970274397253416,
+     -1.4841788213969807, -0.8184976984226531])
+_PLAIN_UNCOND = (
+    [0.567559277472212, 0.463839521216877, 0.21118079870067863, 0.7207522767654988,
+     0.9109427291332043, -0.06669847203321672, -0.9476278773259008, -0.6466205639893131,
+     -0.18425663959224994, -0.48414182543558654])
+_CTX_SWEEP = (
+    [0.2210026558082233, 0.007890259401956088, 0.0007583028453732395])
+_CTX_PRED = (
+    [0.04442492522475727, -0.24359896525407035, -0.6142921205007386, -0.8905043517997884,
+     -0.9655359332445825, -0.8678008644515428, -0.6582779756971312, -0.3388232145592114,
+     0.08354263981174131, 0.4832309800261911, 0.7564121816683755, 0.9129740261400039])
+
+
+def test_one_promp_reproduces_the_two_former_classes():
+    from lfdbook.data.periodic import periodic_tests, simple_periodic_set
+
+    demos = synthetic.bimodal_sinusoids(40, 100, rng=np.random.default_rng(0))
+    train, val = demos.split(0.2, seed=0)
+    tests = protocols.via_point_tests(train, synthetic.bimodal_mode_means(train.t), 10,
+                                      rng=np.random.default_rng(1))
+    vt = protocols.via_point_tests(val, synthetic.bimodal_mode_means(val.t), 10,
+                                   rng=np.random.default_rng(2))
+    sweep = sweep_basis_counts(train, val, vt, (8, 15, 30), tie_rtol=0.01)
+    assert sweep.best == 30
+    np.testing.assert_allclose(sweep.score, _PLAIN_SWEEP, rtol=1e-12)
+    plain = ProMP(12).fit(train)
+    t0 = tests[0]
+    np.testing.assert_allclose(plain.predict(t0.obs_t, t0.obs_y, train.t)[::10, 0], _PLAIN_PRED,
+                               rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(plain.predict(t0.obs_t[:0], t0.obs_y[:0], train.t)[::10, 0],
+                               _PLAIN_UNCOND, rtol=1e-12, atol=1e-14)
+
+    periodic = simple_periodic_set(40, rng=np.random.default_rng(0))
+    p_train, p_val = periodic.split(0.25, seed=0)
+    p_tests = periodic_tests(p_val, 6, rng=np.random.default_rng(3))
+    sweep = sweep_basis_counts(p_train, p_val, p_tests, (8, 14, 25))
+    assert sweep.best == 25 and sweep.model.contextual
+    np.testing.assert_allclose(sweep.score, _CTX_SWEEP, rtol=1e-12)
+    ctx = ProMP(20, contextual=True).fit(p_train)
+    obs = np.array([3, 50, 120])
+    pred = ctx.predict(p_val.t[obs], p_val.Y[1][obs], p_val.t, p_val.context[1])
+    np.testing.assert_allclose(pred[::20, 0][:12], _CTX_PRED, rtol=1e-12, atol=1e-14)
+    with pytest.raises(ValueError, match="context"):
+        plain.predict(t0.obs_t, t0.obs_y, train.t, [0.2])
+    with pytest.raises(TypeError, match="contextual"):
+        ProMP(8, contextual=1)
+    # Both fits solve the same least squares: the weights agree to rounding.
+    both = ProMP(20).fit(p_train)
+    np.testing.assert_allclose(both.weights_, ctx.weights_, atol=1e-8)

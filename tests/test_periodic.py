@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from movement_primitives.promp import ProMP
+from movement_primitives import promp as mp_promp
 
 from lfdbook.baselines.promp import (
     DEFAULT_COUNTS,
-    ContextualProMP,
+    ProMP,
     oracle_best_on,
     rbf_basis,
-    select_basis_count,
+    sweep_basis_counts,
 )
 from lfdbook.data.demonstrations import Demonstrations
 from lfdbook.data.periodic import (
@@ -179,13 +179,13 @@ def test_generators_and_tests_reject_bad_input(small_set):
 
 @pytest.fixture(scope="module")
 def model(small_set):
-    return ContextualProMP(30).fit(small_set)
+    return ProMP(30, contextual=True).fit(small_set)
 
 
 def test_basis_matches_movement_primitives():
     t = np.linspace(0, 1, 200)
     w = np.random.default_rng(0).standard_normal(17)
-    want = ProMP(1, 17).trajectory_from_weights(t.copy(), w)[:, 0]
+    want = mp_promp.ProMP(1, 17).trajectory_from_weights(t.copy(), w)[:, 0]
     np.testing.assert_allclose(rbf_basis(17, t) @ w, want, atol=1e-12)
 
 
@@ -200,7 +200,7 @@ def test_closed_form_matches_condition_position(small_set, model):
 def test_closed_form_matches_condition_position_in_two_dimensions(small_set):
     y2 = np.concatenate([small_set.Y, 0.5 - 0.3 * small_set.Y ** 2], axis=2)
     demos2 = Demonstrations(y2, small_set.t, small_set.context, small_set.labels)
-    m = ContextualProMP(12, obs_var=1e-3).fit(demos2)
+    m = ProMP(12, contextual=True, obs_var=1e-3).fit(demos2)
     obs = np.array([0, 77, 150, 222])
     fast = m.predict(demos2.t[obs], y2[7][obs], demos2.t, demos2.context[7])
     slow = m.conditioned_promp(demos2.t[obs], y2[7][obs], demos2.context[7])
@@ -224,7 +224,7 @@ def test_conditioning_goes_through_the_observations(small_set, model):
 
 def test_context_selects_the_frequency():
     d = simple_periodic_set(60, 300, rng=np.random.default_rng(3), noise_std=0.0)
-    m = ContextualProMP(30).fit(d)
+    m = ProMP(30, contextual=True).fit(d)
     obs = np.array([10, 37])  # the same two points of one trajectory for every context
     for cycles in range(1, 6):
         y = m.predict(d.t[obs], d.Y[0][obs], d.t, [cycles / 5])
@@ -232,49 +232,49 @@ def test_context_selects_the_frequency():
 
 
 def test_component_prior_and_fixed_obs_var_run(small_set):
-    m = ContextualProMP(20, weight_prior="component", obs_var=1e-4).fit(small_set)
+    m = ProMP(20, contextual=True, weight_prior="component", obs_var=1e-4).fit(small_set)
     y = m.predict(small_set.t[[3, 90]], small_set.Y[0][[3, 90]], small_set.t,
                   small_set.context[0])
     assert y.shape == (300, 1) and np.all(np.isfinite(y))
 
 
-def test_select_basis_count_and_oracle(small_set):
+def test_sweep_basis_counts_and_oracle(small_set):
     train, val = small_set.split(0.2, seed=0)
     val_tests = periodic_tests(val, 40, rng=np.random.default_rng(0))
     counts = np.array([8.0, 14.0, 25.0])
-    sel = select_basis_count(train, val, val_tests, counts)
-    assert sel.count in (8, 14, 25)
-    assert sel.mse.shape == (3,) and np.all(np.isfinite(sel.mse))
-    assert sel.count == sel.counts[np.argmin(sel.mse)]
+    sel = sweep_basis_counts(train, val, val_tests, counts)
+    assert sel.best in (8, 14, 25)
+    assert sel.score.shape == (3,) and np.all(np.isfinite(sel.score))
+    assert sel.best == sel.candidates[np.argmin(sel.score)]
     orc = oracle_best_on(train, val, val_tests, counts, metric="unobserved")
-    assert orc.count in (8, 14, 25) and np.all(np.isfinite(orc.mse))
+    assert orc.best in (8, 14, 25) and np.all(np.isfinite(orc.score))
     assert len(DEFAULT_COUNTS) == 30 and DEFAULT_COUNTS[0] == 5 and DEFAULT_COUNTS[-1] == 50
 
 
 def test_contextual_promp_rejects_bad_input(small_set, model):
     with pytest.raises(ValueError, match="n_weights_per_dim"):
-        ContextualProMP(1)
+        ProMP(1, contextual=True)
     with pytest.raises(ValueError, match="n_weights_per_dim"):
-        ContextualProMP(10.5)
+        ProMP(10.5, contextual=True)
     with pytest.raises(TypeError, match="n_weights_per_dim"):
-        ContextualProMP("10")
+        ProMP("10", contextual=True)
     with pytest.raises(ValueError, match="init_params"):
-        ContextualProMP(10, init_params="best")
+        ProMP(10, contextual=True, init_params="best")
     with pytest.raises(ValueError, match="weight_prior"):
-        ContextualProMP(10, weight_prior="mode")
+        ProMP(10, contextual=True, weight_prior="mode")
     with pytest.raises(ValueError, match="obs_var"):
-        ContextualProMP(10, obs_var=-1.0)
+        ProMP(10, contextual=True, obs_var=-1.0)
     with pytest.raises(ValueError, match="obs_var"):
-        ContextualProMP(10, obs_var="auto")
+        ProMP(10, contextual=True, obs_var="auto")
     with pytest.raises(ValueError, match="context"):
-        ContextualProMP(10).fit(Demonstrations(small_set.Y))
+        ProMP(10, contextual=True).fit(Demonstrations(small_set.Y))
     with pytest.raises(TypeError, match="demos"):
-        ContextualProMP(10).fit(small_set.Y)
+        ProMP(10, contextual=True).fit(small_set.Y)
     with pytest.raises(ValueError, match="demos.t"):
-        ContextualProMP(10).fit(Demonstrations(small_set.Y, 0.5 * small_set.t,
+        ProMP(10, contextual=True).fit(Demonstrations(small_set.Y, 0.5 * small_set.t,
                                                small_set.context))
     with pytest.raises(RuntimeError, match="fit"):
-        ContextualProMP(10).predict([0.5], [[0.0]], small_set.t, [0.2])
+        ProMP(10, contextual=True).predict([0.5], [[0.0]], small_set.t, [0.2])
     t, y, g = small_set.t, small_set.Y[0], small_set.context[0]
     with pytest.raises(ValueError, match="context"):
         model.predict(t[:2], y[:2], t, [0.2, 0.4])
@@ -287,6 +287,6 @@ def test_contextual_promp_rejects_bad_input(small_set, model):
     train, val = small_set.split(0.2, seed=0)
     vt = periodic_tests(val, 5, rng=np.random.default_rng(0))
     with pytest.raises(ValueError, match=r"counts\[1\]"):
-        select_basis_count(train, val, vt, [10, 12.5])
+        sweep_basis_counts(train, val, vt, [10, 12.5])
     with pytest.raises(ValueError, match="metric"):
-        select_basis_count(train, val, vt, [10], metric="l2")
+        sweep_basis_counts(train, val, vt, [10], metric="l2")

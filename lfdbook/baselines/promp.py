@@ -1,62 +1,107 @@
-"""The contextual ProMP baseline of thesis Section 5.3 (Table 5.1).
+"""ProMP, plain (thesis Table 4.1) and contextual (thesis Section 5.3, Table 5.1).
 
-Section 5.3 compares PEMP with ProMPs that receive the trajectory frequency as context through a
-Gaussian mixture over ``[g, w]`` (the frequency context ``g`` and the ProMP weights ``w`` of
-each demonstration), and reports the best of 30 basis counts between 5 and 50.
+:class:`ProMP` fits each demonstration ``y_n(t)`` by the weights of movement_primitives' ProMP
+basis ``Phi`` (normalised radial basis functions, :func:`rbf_basis`):
+``w_n = (Phi^T Phi + lambda I)^+ Phi^T y_n`` per output dimension, exactly what
+``movement_primitives.promp.ProMP.weights`` computes.  What it puts over the weights depends on
+``contextual``.
 
-:class:`ContextualProMP` does this in three steps.
+Plain (``contextual=False``, Section 4.4.3)
+    The weights get the maximum-likelihood Gaussian ``N(mu_w, Sigma_w)`` (sample mean and
+    covariance, plus ``reg_covar * I``).  The weights of all demonstrations come from one
+    product with the projection ``(Phi^T Phi + lambda I)^+ Phi^T``.  No context or label of a
+    demonstration is used.
 
-1. Fit.  Each training demonstration gets its ProMP weights by the (ridge) least-squares fit of
-   ``movement_primitives.promp.ProMP.weights`` over all its time steps (no subsampling: the fit
-   is one ``n_weights x n_weights`` solve per demonstration).  A ``gmr.GMM`` with
-   ``n_components`` components is fitted by EM (``GMM.from_samples``) to the rows ``[g, w]``.
-   EM starts from the partition of the demonstrations by their context value (see
-   ``init_params``): a random start rarely gives one component per frequency, because the
-   weights of every frequency are centred on zero (the random phase averages them out) and the
-   clusters differ only in their covariance.  Each component covariance then gets
-   ``reg_covar * I`` added: a component that holds a single frequency has zero variance in
-   ``g``, and without the floor gmr's conditioning would divide by that zero.
-2. Context.  ``GMM.condition`` on ``g`` gives a mixture over the weights; by default its
-   mixture moments (``to_mvn``: the overall mean and covariance, including the spread between
-   the components) are the weight prior, as in the thesis author's code; ``weight_prior=
-   "component"`` takes the most probable component instead.  When the components separate the
-   frequencies, the two coincide.
-3. Observations.  The ProMP with that weight distribution is conditioned on every observed
-   point, each with observation noise variance ``obs_var`` (Paraschos et al. 2013, Eqs. 5-6).
-   The thesis author's test threw away the ProMP that ``condition_position`` returns, so their
-   ProMP never saw the observations; here the conditioning is done and used.  For speed
-   :meth:`ContextualProMP.predict` does it in closed form for all points at once,
-   ``mu' = mu + S H^T (H S H^T + R)^(-1) (y - H mu)``, which equals the sequence of
-   ``condition_position`` calls (:meth:`ContextualProMP.conditioned_promp`, the slow reference
-   that the tests compare with).  By default ``obs_var`` is the mean squared residual of the
-   per-demonstration weight fits (noise plus what the basis cannot represent), per output
-   dimension, so that conditioning does not force the mean through noise it cannot follow.
+Contextual (``contextual=True``, Section 5.3)
+    The ProMP receives the trajectory frequency as context through a Gaussian mixture over
+    ``[g, w]`` (the frequency context ``g`` and the ProMP weights ``w`` of each demonstration).
 
-:func:`select_basis_count` picks the basis count on validation tests; :func:`oracle_best_on`
-reports the count that is best *on the test set itself*, the thesis' "best-performing ProMP"
-protocol, which is optimistic and labelled as an oracle.
+    1. Fit.  Each demonstration's weights come from ``ProMP.weights`` over all its time steps
+       (no subsampling: one solve per demonstration).  A ``gmr.GMM`` with ``n_components``
+       components is fitted by EM (``GMM.from_samples``) to the rows ``[g, w]``.  EM starts
+       from the partition of the demonstrations by their context value (see ``init_params``):
+       a random start rarely gives one component per frequency, because the weights of every
+       frequency are centred on zero (the random phase averages them out) and the clusters
+       differ only in their covariance.  Each component covariance then gets
+       ``reg_covar * I`` added: a component that holds a single frequency has zero variance in
+       ``g``, and without the floor gmr's conditioning would divide by that zero.
+    2. Context.  ``GMM.condition`` on ``g`` gives a mixture over the weights; by default its
+       mixture moments (``to_mvn``: the overall mean and covariance, including the spread
+       between the components) are the weight prior, as in the thesis author's code;
+       ``weight_prior="component"`` takes the most probable component instead.  When the
+       components separate the frequencies, the two coincide.
+
+    The thesis author's test threw away the ProMP that ``condition_position`` returns, so their
+    ProMP never saw the observations; here the conditioning is done and used.
+
+Observations (both)
+    Observing ``y_j`` at ``t_j`` with noise variance ``obs_var`` is a linear-Gaussian
+    observation ``y = H w + eps`` with ``H`` the basis rows at the observed times, so
+    conditioning the weight Gaussian on *all* observed points at once is (Paraschos et al.
+    2013, Eqs. 5-6)
+
+    ``mu' = mu + Sigma H^T (H Sigma H^T + R)^(-1) (y - H mu)``,
+    ``Sigma' = Sigma - Sigma H^T (H Sigma H^T + R)^(-1) H Sigma``
+
+    (:func:`condition_weight_gaussian`), which equals a chain of ``ProMP.condition_position``
+    calls (:meth:`ProMP.conditioned_promp`, the slow reference the tests compare with).  The
+    prediction is ``Phi(query_t) mu'``.  By default ``obs_var`` is the mean squared residual of
+    the per-demonstration weight fits (noise plus what the basis cannot represent), per output
+    dimension, so that conditioning does not force the mean through detail it cannot follow.
+
+:func:`sweep_basis_counts` chooses the basis count on validation tests: via-point tests
+(:func:`lfdbook.evaluation.protocols.via_point_tests`, Table 4.1) or periodic tests
+(:func:`lfdbook.data.periodic.periodic_tests`, Table 5.1).  :func:`oracle_best_on` reports the
+count that is best *on the test set itself*, the thesis' "best-performing ProMP" protocol of
+Section 5.3, which is optimistic and labelled as an oracle.
+
+On the bimodal set of :mod:`lfdbook.data.synthetic` (128 training demos, 50 tests) the
+validation-chosen plain ProMP (30 weights) scores a mean MAD of 0.014, against Table 4.1's 0.312.
+The set is two sinusoids plus one constant offset per demonstration, a two-parameter family that
+a single Gaussian spans, and the two via points (the end one separates the modes by 1) pin both
+parameters: conditioned properly, the ProMP does not average the modes there.  An unconditioned
+ProMP does (its mean scores 0.52, the distance from the average of the modes).
 """
 
 from __future__ import annotations
 
 import numbers
-from typing import NamedTuple
+from collections.abc import Sequence
 
 import numpy as np
 from gmr import GMM
-from movement_primitives.promp import ProMP
+from movement_primitives import promp as mp_promp
 
+from lfdbook.baselines.base import (
+    SizeSweep,
+    ViaPointModel,
+    check_demos,
+    sweep_sizes,
+)
 from lfdbook.data.demonstrations import Demonstrations
 from lfdbook.data.periodic import PeriodicTests, score_periodic_tests
+from lfdbook.evaluation.protocols import ViaPointTest, evaluate_via_point_tests
 from lfdbook.validation import check_positive_float, check_positive_int
+
+__all__ = ["DEFAULT_COUNTS", "PROMP_BASIS_COUNTS", "ProMP", "check_basis_count",
+           "check_basis_counts", "check_obs_var", "condition_weight_gaussian", "oracle_best_on",
+           "rbf_basis", "sweep_basis_counts", "validation_score"]
 
 #: The 30 basis counts of thesis Section 5.3: ``np.linspace(5, 50, 30).round()``.
 DEFAULT_COUNTS = tuple(int(k) for k in np.linspace(5, 50, 30).round())
+
+#: Candidate basis counts per dimension of Table 4.1: the thesis author's range (8 to 30) in
+#: roughly geometric steps, dense where smooth few-cycle trajectories need it.
+PROMP_BASIS_COUNTS = (8, 10, 12, 15, 20, 25, 30)
 
 #: Widths of movement_primitives' radial basis functions (its default ``overlap``).
 _OVERLAP = 0.7
 
 _MIN_OBS_VAR = 1e-6
+
+#: ``reg_covar`` when none is given: for the single Gaussian of the plain ProMP, and for every
+#: GMM component of the contextual one (where it floors a zero variance of the context).
+_REG_COVAR = {False: 1e-8, True: 1e-6}
 
 
 def rbf_basis(n_weights: int, t) -> np.ndarray:
@@ -80,13 +125,23 @@ def rbf_basis(n_weights: int, t) -> np.ndarray:
     return act / act.sum(axis=1, keepdims=True)
 
 
-def _check_count(name: str, value) -> int:
-    """A basis count: an integer, or a float with an integer value (``linspace(...).round()``)."""
+def check_basis_count(name: str, value) -> int:
+    """A basis count: an integer >= 2, or a float with such a value (``linspace(...).round()``)."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise TypeError(f"{name} must be an integer, got {value!r}")
     if not float(value).is_integer():
         raise ValueError(f"{name} must be a whole number, got {value!r}")
     return check_positive_int(name, int(value), minimum=2)
+
+
+def check_basis_counts(counts) -> np.ndarray:
+    """A non-empty sequence of basis counts, as an integer array."""
+    if isinstance(counts, str) or not hasattr(counts, "__iter__"):
+        raise TypeError(f"counts must be a sequence of basis counts, got {counts!r}")
+    out = np.array([check_basis_count(f"counts[{i}]", c) for i, c in enumerate(counts)], int)
+    if out.size == 0:
+        raise ValueError("counts is empty")
+    return out
 
 
 def check_obs_var(obs_var) -> float | str:
@@ -137,40 +192,62 @@ def condition_weight_gaussian(mean, cov, n_weights_per_dim: int, obs_t, obs_y,
     return new_mean, 0.5 * (new_cov + new_cov.T)
 
 
-class ContextualProMP:
-    """ProMP weights, a GMM over ``[g, w]``, conditioning on ``g`` and on observations.
+class ProMP(ViaPointModel):
+    """ProMP weights with one Gaussian over them, or (contextual) a GMM over ``[g, w]``.
+
+    See the module docstring for the formulas (plain: thesis Section 4.4.3, Table 4.1
+    "ProMP"; contextual: Section 5.3, Table 5.1).
 
     Parameters
     ----------
     n_weights_per_dim
-        Basis functions per output dimension.
+        Basis functions per output dimension (``K``).
+    contextual
+        ``False`` (default): one Gaussian over the weights, ``predict`` takes no context.
+        ``True``: a GMM over ``[g, w]`` conditioned on the context ``g`` that ``fit`` finds in
+        ``demos.context`` and ``predict`` takes as its fourth argument.
     n_components
-        Components of the GMM over ``[g, w]`` (5 in the thesis: one per frequency).
+        Contextual only: components of the GMM over ``[g, w]`` (5 in the thesis: one per
+        frequency).
     random_state
-        Seed of the ``gmr.GMM`` (used by the ``"random"`` and ``"kmeans++"`` starts).
+        Contextual only: seed of the ``gmr.GMM`` (used by the ``"random"`` and ``"kmeans++"``
+        starts).
     init_params
-        Start of EM.  ``"context"`` (default): the sorted distinct context values are cut into
-        ``n_components`` contiguous groups (one value per group when there are exactly
-        ``n_components`` values, the case here) and each component starts as the mean and
-        covariance of its group's rows; if there are fewer distinct values than components,
-        the demonstrations sorted by context are cut into equal-sized groups.  ``"random"`` or
-        ``"kmeans++"``: gmr's own starts.
+        Contextual only: start of EM.  ``"context"`` (default): the sorted distinct context
+        values are cut into ``n_components`` contiguous groups (one value per group when there
+        are exactly ``n_components`` values, the case here) and each component starts as the
+        mean and covariance of its group's rows; if there are fewer distinct values than
+        components, the demonstrations sorted by context are cut into equal-sized groups.
+        ``"random"`` or ``"kmeans++"``: gmr's own starts.
     weight_prior
-        ``"moments"`` (default) or ``"component"``, see the module docstring (step 2).
+        Contextual only: ``"moments"`` (default) or ``"component"``, see the module docstring.
     obs_var
-        Observation noise variance for the conditioning on observed points: ``"residual"``
+        Observation noise variance of the conditioning on observed points: ``"residual"``
         (default, see the module docstring) or a positive number.
     reg_covar
-        Added to the diagonal of every GMM component covariance after EM.
+        Added to the diagonal of the weight covariance (plain) or of every GMM component
+        covariance after EM (contextual); ``None``: 1e-8 plain, 1e-6 contextual.
     weights_ridge
         The ``lmbda`` of ``ProMP.weights``.
+
+    Notes
+    -----
+    Times are used as given (as ``ProMP.condition_position`` with ``t_max = 1``); the
+    contextual fit requires demonstration times that end at 1 (``ProMP.weights`` rescales
+    times by their maximum), for the plain one the weights equal ``ProMP.weights``' when they
+    do.  The plain fit solves the least squares for all demonstrations in one product, the
+    contextual fit calls ``ProMP.weights`` per demonstration as the thesis author's code does;
+    the two agree to rounding.
     """
 
-    def __init__(self, n_weights_per_dim: int, n_components: int = 5, random_state: int = 0, *,
-                 init_params: str = "context", weight_prior: str = "moments",
-                 obs_var: float | str = "residual", reg_covar: float = 1e-6,
-                 weights_ridge: float = 1e-12):
-        self.n_weights_per_dim = _check_count("n_weights_per_dim", n_weights_per_dim)
+    def __init__(self, n_weights_per_dim: int = 15, *, contextual: bool = False,
+                 n_components: int = 5, random_state: int = 0, init_params: str = "context",
+                 weight_prior: str = "moments", obs_var: float | str = "residual",
+                 reg_covar: float | None = None, weights_ridge: float = 1e-12):
+        self.n_weights_per_dim = check_basis_count("n_weights_per_dim", n_weights_per_dim)
+        if not isinstance(contextual, bool):
+            raise TypeError(f"contextual must be True or False, got {contextual!r}")
+        self.contextual = contextual
         self.n_components = check_positive_int("n_components", n_components)
         if isinstance(random_state, bool) or not isinstance(random_state, numbers.Integral):
             raise TypeError(f"random_state must be an integer, got {random_state!r}")
@@ -184,19 +261,41 @@ class ContextualProMP:
                              f"{weight_prior!r}")
         self.weight_prior = weight_prior
         self.obs_var = check_obs_var(obs_var)
-        self.reg_covar = check_positive_float("reg_covar", reg_covar, allow_zero=True)
+        self.reg_covar = (_REG_COVAR[contextual] if reg_covar is None
+                          else check_positive_float("reg_covar", reg_covar, allow_zero=True))
         self.weights_ridge = check_positive_float("weights_ridge", weights_ridge,
                                                   allow_zero=True)
         self.gmm_: GMM | None = None
 
     # -- fitting ---------------------------------------------------------------------------
-    def fit(self, demos: Demonstrations) -> ContextualProMP:
-        """Fit the per-demonstration weights and the GMM over ``[g, w]`` (thesis Section 5.3).
+    def fit(self, demos: Demonstrations) -> ProMP:
+        """Fit the weights of every demonstration, then their Gaussian (or GMM over ``[g, w]``).
 
-        ``demos`` must carry a constant context per demonstration, ``(n_demos, d_gamma)``.
+        For the contextual ProMP ``demos`` must carry a constant context per demonstration,
+        ``(n_demos, d_gamma)``, and times that end at 1.
         """
-        if not isinstance(demos, Demonstrations):
-            raise TypeError(f"demos must be a Demonstrations, got {type(demos).__name__}")
+        demos = check_demos(demos)
+        if self.contextual:
+            return self._fit_contextual(demos)
+        k, d_y = self.n_weights_per_dim, demos.d_y
+        phi = rbf_basis(k, demos.t)                                           # (T, K)
+        projection = np.linalg.pinv(phi.T @ phi + self.weights_ridge * np.eye(k)) @ phi.T
+        weights = np.einsum("kt,ntd->ndk", projection, demos.Y)               # dims outer
+        self._set_residual_var(demos, phi, weights)
+        self.weights_ = weights.reshape(demos.n_demos, d_y * k)
+        self.weight_mean_ = self.weights_.mean(axis=0)
+        centred = self.weights_ - self.weight_mean_
+        cov = centred.T @ centred / demos.n_demos                             # maximum likelihood
+        self.weight_cov_ = cov + self.reg_covar * np.eye(d_y * k)
+        self.d_y_ = d_y
+        return self
+
+    def _set_residual_var(self, demos: Demonstrations, phi: np.ndarray, weights: np.ndarray):
+        fitted = np.einsum("tk,ndk->ntd", phi, weights)
+        self.residual_var_ = np.maximum(((demos.Y - fitted) ** 2).mean(axis=(0, 1)),
+                                        _MIN_OBS_VAR)
+
+    def _fit_contextual(self, demos: Demonstrations) -> ProMP:
         if demos.context is None or demos.context.ndim != 2:
             raise ValueError("demos must have a constant context per demonstration, shape "
                              "(n_demos, d_gamma), to condition the GMM on")
@@ -207,15 +306,13 @@ class ContextualProMP:
             raise ValueError(f"demos has {demos.n_demos} demonstrations, fewer than "
                              f"n_components={self.n_components}")
         k, d_y = self.n_weights_per_dim, demos.d_y
-        promp = ProMP(n_dims=d_y, n_weights_per_dim=k)
+        promp = mp_promp.ProMP(n_dims=d_y, n_weights_per_dim=k)
         # ProMP.weights rescales its time argument in place; give it a copy each time.
         weights = np.stack([promp.weights(demos.t.copy(), y, lmbda=self.weights_ridge)
                             for y in demos.Y])
-        phi = rbf_basis(k, demos.t)
-        fitted = np.einsum("tk,ndk->ntd", phi, weights.reshape(demos.n_demos, d_y, k))
-        self.residual_var_ = np.maximum(((demos.Y - fitted) ** 2).mean(axis=(0, 1)),
-                                        _MIN_OBS_VAR)
-        self.d_y_, self.d_gamma_ = d_y, demos.d_gamma
+        self._set_residual_var(demos, rbf_basis(k, demos.t),
+                               weights.reshape(demos.n_demos, d_y, k))
+        self.d_gamma_ = demos.d_gamma
         X = np.hstack([demos.context, weights])
         gmm = self._initial_gmm(X, demos.context)
         gmm.from_samples(X, init_params="random" if self.init_params == "context"
@@ -224,6 +321,7 @@ class ContextualProMP:
         self.gmm_ = gmm
         self.weights_ = weights
         self._prior_cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+        self.d_y_ = d_y
         return self
 
     def _initial_gmm(self, X: np.ndarray, context: np.ndarray) -> GMM:
@@ -246,14 +344,18 @@ class ContextualProMP:
         return GMM(self.n_components, priors=priors, means=means, covariances=covs,
                    random_state=self.random_state)
 
-    def _check_fitted(self):
-        if self.gmm_ is None:
-            raise RuntimeError("call fit(demos) before predicting")
+    # -- the weight prior ------------------------------------------------------------------
+    def weight_distribution(self, context=None) -> tuple[np.ndarray, np.ndarray]:
+        """Mean ``(d_y K,)`` and covariance ``(d_y K, d_y K)`` of the weights (given ``g``).
 
-    # -- the weight prior given the context ------------------------------------------------
-    def weight_distribution(self, context) -> tuple[np.ndarray, np.ndarray]:
-        """Mean ``(d_y K,)`` and covariance ``(d_y K, d_y K)`` of the weights given ``g``."""
+        ``context`` is required by the contextual ProMP and must be ``None`` for the plain one.
+        """
         self._check_fitted()
+        if not self.contextual:
+            if context is not None:
+                raise ValueError("context must be None for a ProMP fitted with "
+                                 "contextual=False")
+            return self.weight_mean_, self.weight_cov_
         g = np.asarray(context, float).reshape(-1)
         if g.shape != (self.d_gamma_,) or not np.all(np.isfinite(g)):
             raise ValueError(f"context must be {self.d_gamma_} finite numbers, got "
@@ -275,45 +377,25 @@ class ContextualProMP:
             return self.residual_var_
         return np.full(self.d_y_, self.obs_var)
 
-    def promp(self, context) -> ProMP:
-        """A ``movement_primitives`` ProMP with the weight distribution given ``context``."""
+    def promp(self, context=None) -> mp_promp.ProMP:
+        """A ``movement_primitives`` ProMP with the fitted weight distribution (given ``g``)."""
         mean, cov = self.weight_distribution(context)
-        return ProMP(self.d_y_, self.n_weights_per_dim).from_weight_distribution(mean, cov)
+        return mp_promp.ProMP(self.d_y_, self.n_weights_per_dim).from_weight_distribution(
+            mean.copy(), cov.copy())
 
     # -- conditioning on observations ------------------------------------------------------
-    def _check_obs(self, obs_t, obs_y, query_t):
-        obs_t = np.asarray(obs_t, float)
-        obs_y = np.asarray(obs_y, float)
-        query_t = np.asarray(query_t, float)
-        if obs_t.ndim != 1:
-            raise ValueError(f"obs_t must be one-dimensional, got shape {obs_t.shape}")
-        if query_t.ndim != 1:
-            raise ValueError(f"query_t must be one-dimensional, got shape {query_t.shape}")
-        if obs_y.ndim == 1 and self.d_y_ == 1:
-            obs_y = obs_y[:, None]
-        if obs_y.shape != (len(obs_t), self.d_y_):
-            raise ValueError(f"obs_y must have shape ({len(obs_t)}, {self.d_y_}), got "
-                             f"{obs_y.shape}")
-        for name, a in (("obs_t", obs_t), ("obs_y", obs_y), ("query_t", query_t)):
-            if not np.all(np.isfinite(a)):
-                raise ValueError(f"{name} contains NaN or infinite values")
-        for name, a in (("obs_t", obs_t), ("query_t", query_t)):
-            if a.size and (a.min() < 0 or a.max() > 1):
-                raise ValueError(f"{name} must lie in [0, 1] (normalised time)")
-        return obs_t, obs_y, query_t
-
-    def predict(self, obs_t, obs_y, query_t, context) -> np.ndarray:
-        """Mean trajectory at ``query_t`` given ``g = context`` and the observed points.
+    def predict(self, obs_t, obs_y, query_t, context=None) -> np.ndarray:
+        """Mean trajectory at ``query_t`` given the observed points (and ``g = context``).
 
         Parameters
         ----------
         obs_t, obs_y
             Observed times ``(n,)`` in [0, 1] and values ``(n, d_y)``; ``n = 0`` gives the
-            mean trajectory of the context-conditioned ProMP.
+            mean trajectory of the (context-conditioned) ProMP.
         query_t
             Times ``(m,)`` in [0, 1].
         context
-            The frequency context ``(d_gamma,)``.
+            The context ``(d_gamma,)`` of a contextual ProMP; ``None`` for a plain one.
 
         Returns
         -------
@@ -321,20 +403,21 @@ class ContextualProMP:
             ``(m, d_y)``.
         """
         self._check_fitted()
-        obs_t, obs_y, query_t = self._check_obs(obs_t, obs_y, query_t)
+        obs_t, obs_y = self._check_obs(obs_t, obs_y)
+        query_t = self._check_query(query_t)
         mean, cov = self.weight_distribution(context)
         k, d = self.n_weights_per_dim, self.d_y_
         mean, _ = condition_weight_gaussian(mean, cov, k, obs_t, obs_y, self._obs_var())
         return rbf_basis(k, query_t) @ mean.reshape(d, k).T
 
-    def conditioned_promp(self, obs_t, obs_y, context) -> ProMP:
+    def conditioned_promp(self, obs_t, obs_y, context=None) -> mp_promp.ProMP:
         """The slow reference: ``ProMP.condition_position`` point by point, keeping each result.
 
-        Equals :meth:`predict` (its ``mean_trajectory`` on times that end at 1); used to check
+        Its ``mean_trajectory`` on times that end at 1 equals :meth:`predict`; used to check
         the closed form.
         """
         self._check_fitted()
-        obs_t, obs_y, _ = self._check_obs(obs_t, obs_y, np.zeros(0))
+        obs_t, obs_y = self._check_obs(obs_t, obs_y)
         promp = self.promp(context)
         y_cov = np.diag(self._obs_var())
         for t, y in zip(obs_t, obs_y, strict=True):
@@ -344,62 +427,100 @@ class ContextualProMP:
 
 # -- choosing the basis count -----------------------------------------------------------------
 
-class BasisSweep(NamedTuple):
-    """The chosen basis count and the mean test MSE of every candidate count."""
-
-    count: int
-    counts: np.ndarray
-    mse: np.ndarray
-
-
-def _check_counts(counts) -> np.ndarray:
-    if isinstance(counts, str) or not hasattr(counts, "__iter__"):
-        raise TypeError(f"counts must be a sequence of basis counts, got {counts!r}")
-    out = np.array([_check_count(f"counts[{i}]", c) for i, c in enumerate(counts)], int)
-    if out.size == 0:
-        raise ValueError("counts is empty")
-    return out
+def _check_via_point_tests(val: Demonstrations, tests) -> list[ViaPointTest]:
+    check_demos(val)
+    tests = list(tests) if not isinstance(tests, str | bytes) else None
+    if not tests or not all(isinstance(v, ViaPointTest) for v in tests):
+        raise TypeError("val_tests must be a non-empty list of ViaPointTest "
+                        "(lfdbook.evaluation.protocols.via_point_tests on the validation set)")
+    if max(v.demo for v in tests) >= val.n_demos:
+        raise ValueError("val_tests refer to demonstrations that val does not have: draw them "
+                         "from the validation set")
+    return tests
 
 
-def sweep_basis_counts(train: Demonstrations, demos: Demonstrations, tests: PeriodicTests,
-                       counts=DEFAULT_COUNTS, *, metric: str = "full",
-                       **model_kwargs) -> BasisSweep:
-    """Fit one :class:`ContextualProMP` per count on ``train`` and score it on ``tests``.
+def validation_score(val: Demonstrations, val_tests, metric: str | None = None):
+    """``fitted model -> mean validation error`` on via-point or periodic tests.
 
-    ``metric`` is ``"full"`` (whole-trajectory MSE, the Table 5.1 number) or ``"unobserved"``;
-    the mean over the tests is reported per count, and ``count`` is the first count with the
-    smallest mean.  ``model_kwargs`` go to :class:`ContextualProMP`.
+    Parameters
+    ----------
+    val
+        The demonstrations the tests were drawn from.
+    val_tests
+        A list of :class:`~lfdbook.evaluation.protocols.ViaPointTest` (scored by
+        :func:`~lfdbook.evaluation.protocols.evaluate_via_point_tests`, ``metric`` ``"mad"``
+        (default) or ``"mse"``) or a :class:`~lfdbook.data.periodic.PeriodicTests` (scored by
+        :func:`~lfdbook.data.periodic.score_periodic_tests`, ``metric`` ``"full"`` (default,
+        whole-trajectory MSE, the Table 5.1 number) or ``"unobserved"``).
     """
-    if metric not in ("full", "unobserved"):
-        raise ValueError(f"metric must be 'full' or 'unobserved', got {metric!r}")
-    counts = _check_counts(counts)
-    mse = np.empty(len(counts))
-    for j, k in enumerate(counts):
-        model = ContextualProMP(int(k), **model_kwargs).fit(train)
-        scores = score_periodic_tests(model.predict, demos, tests)
-        mse[j] = getattr(scores, metric).mean()
-    return BasisSweep(int(counts[int(np.argmin(mse))]), counts, mse)
+    if isinstance(val_tests, PeriodicTests):
+        metric = "full" if metric is None else metric
+        if metric not in ("full", "unobserved"):
+            raise ValueError(f"metric must be 'full' or 'unobserved' for periodic tests, got "
+                             f"{metric!r}")
+        check_demos(val)
+        return lambda model: getattr(score_periodic_tests(model.predict, val, val_tests),
+                                     metric).mean()
+    metric = "mad" if metric is None else metric
+    if metric not in ("mad", "mse"):
+        raise ValueError(f"metric must be 'mad' or 'mse' for via-point tests, got {metric!r}")
+    tests = _check_via_point_tests(val, val_tests)
+    return lambda model: evaluate_via_point_tests(model.predict, val, tests)[metric].mean()
 
 
-def select_basis_count(train: Demonstrations, val: Demonstrations, val_tests: PeriodicTests,
-                       counts=DEFAULT_COUNTS, *, metric: str = "full",
-                       **model_kwargs) -> BasisSweep:
-    """Choose the basis count on *validation* tests (the honest protocol).
+def sweep_basis_counts(train: Demonstrations, val: Demonstrations, val_tests,
+                       counts: Sequence[int] | None = None, *, metric: str | None = None,
+                       tie_rtol: float = 0.0, contextual: bool | None = None,
+                       **model_kwargs) -> SizeSweep:
+    """Choose :class:`ProMP`'s basis count by the mean error on validation tests.
 
-    Fit on ``train``, score on ``val_tests`` drawn from ``val`` (demonstrations held out of
-    ``train`` but not the test set); then refit the chosen count on all training data and
-    report its test error.  See :func:`sweep_basis_counts` for the arguments.
+    Each count is fitted on ``train`` and scored on ``val_tests``, drawn from ``val``
+    (demonstrations held out of ``train``), by :func:`validation_score`.  The first count (list
+    them smallest first) whose mean error is within ``tie_rtol`` (relative) of the best is
+    chosen (``0``: the first smallest).
+
+    Parameters
+    ----------
+    train, val, val_tests
+        Training set, validation set and tests drawn from it: via-point tests (Table 4.1) or
+        periodic tests (Table 5.1).
+    counts
+        Candidate basis counts; default :data:`PROMP_BASIS_COUNTS` for via-point tests and
+        :data:`DEFAULT_COUNTS` for periodic tests.
+    metric
+        See :func:`validation_score`.
+    tie_rtol
+        Relative tolerance within which two scores count as equal.
+    contextual
+        Passed to :class:`ProMP`; default: ``True`` for periodic tests (their predictions take
+        the frequency context), ``False`` for via-point tests.
+    **model_kwargs
+        Further arguments of :class:`ProMP`.
+
+    Returns
+    -------
+    SizeSweep
+        ``best`` count, the ``candidates``, their mean validation ``score`` and the chosen
+        ``model`` fitted on ``train``.
     """
-    return sweep_basis_counts(train, val, val_tests, counts, metric=metric, **model_kwargs)
+    periodic = isinstance(val_tests, PeriodicTests)
+    if counts is None:
+        counts = DEFAULT_COUNTS if periodic else PROMP_BASIS_COUNTS
+    counts = check_basis_counts(counts)
+    contextual = periodic if contextual is None else contextual
+    score = validation_score(val, val_tests, metric)
+    return sweep_sizes(lambda k: ProMP(k, contextual=contextual, **model_kwargs), counts, train,
+                       score, tie_rtol=tie_rtol)
 
 
 def oracle_best_on(train: Demonstrations, test: Demonstrations, tests: PeriodicTests,
-                   counts=DEFAULT_COUNTS, *, metric: str = "full",
-                   **model_kwargs) -> BasisSweep:
-    """ORACLE: the basis count that is best on the *test* set itself.
+                   counts: Sequence[int] = DEFAULT_COUNTS, *, metric: str = "full",
+                   **model_kwargs) -> SizeSweep:
+    """ORACLE: the basis count of the contextual ProMP that is best on the *test* set itself.
 
     This is the thesis' protocol ("we present the results of the best-performing ProMP" of
     30, Section 5.3): the count is chosen by looking at the test error, so the reported error
-    is optimistic.  Use it only to reproduce that number next to the validation-selected one.
+    is optimistic.  Use it only to reproduce that number next to the validation-selected one
+    (:func:`sweep_basis_counts` with the test set in place of the validation set).
     """
     return sweep_basis_counts(train, test, tests, counts, metric=metric, **model_kwargs)

@@ -9,8 +9,8 @@ nail depth, success, strikes and grasp from the simulator (:func:`lfdbook.sim.ad
 
 The networks share everything but the phase input: CNMP gets ``t``, PEMP the 27-D positional
 encoding of the step index (the author's 0.2 scale).  The contextual ProMP (one GMM over
-context and ProMP weights, :class:`lfdbook.baselines.promp.ContextualProMP`) picks its basis
-count on validation demonstrations.
+context and ProMP weights, :class:`lfdbook.baselines.promp.ProMP` with ``contextual=True``)
+picks its basis count on validation demonstrations.
 """
 
 from __future__ import annotations
@@ -19,7 +19,8 @@ import time
 
 import numpy as np
 
-from lfdbook.baselines.promp import ContextualProMP
+from lfdbook.baselines.base import sweep_sizes
+from lfdbook.baselines.promp import ProMP
 from lfdbook.chapters.pemp_from_scratch import make_periodic_model
 from lfdbook.data.demonstrations import Demonstrations
 from lfdbook.results import ResultRow
@@ -132,7 +133,7 @@ def network_plan(model, first_action, context) -> np.ndarray:
     return model.predict(ot, oy, t, context=np.asarray(context, float)).mean
 
 
-def promp_plan(promp: ContextualProMP, first_action, context) -> np.ndarray:
+def promp_plan(promp: ProMP, first_action, context) -> np.ndarray:
     """The contextual ProMP's mean actions, conditioned on the context and the first action."""
     ot, oy = _start_observation(first_action)
     return promp.predict(ot, oy, np.linspace(0.0, 1.0, adroit.N_STEPS),
@@ -145,15 +146,15 @@ def fit_promp(train: Demonstrations, val: Demonstrations, counts, seed: int = 0)
     if not counts:
         raise ValueError("counts must name at least one basis count")
     n_comp = min(len(adroit.STRIKES), train.n_demos)
-    scores = []
-    for k in counts:
-        p = ContextualProMP(k, n_components=n_comp, random_state=seed).fit(train)
-        err = [np.mean((promp_plan(p, y[0], c) - y) ** 2) for y, c in zip(val.Y, val.context,
-                                                                         strict=True)]
-        scores.append(float(np.mean(err)))
-    best = counts[int(np.argmin(scores))]
-    model = ContextualProMP(best, n_components=n_comp, random_state=seed).fit(train)
-    return {"model": model, "n_weights": best, "counts": counts, "val_mse": scores}
+
+    def val_mse(p: ProMP) -> float:
+        return float(np.mean([np.mean((promp_plan(p, y[0], c) - y) ** 2)
+                              for y, c in zip(val.Y, val.context, strict=True)]))
+
+    sweep = sweep_sizes(lambda k: ProMP(k, contextual=True, n_components=n_comp,
+                                        random_state=seed), counts, train, val_mse)
+    return {"model": sweep.model, "n_weights": sweep.best, "counts": counts,
+            "val_mse": [float(v) for v in sweep.score]}
 
 
 def test_episodes(n: int, seed: int = 0, env=None) -> dict:

@@ -398,14 +398,16 @@ def classical_baselines(dataset: str, *, methods=CLASSICAL_METHODS,
     """ProMP, the author's GMM-GMR (a GMM over whole trajectories) and time-input GMR.
 
     Each model's size (basis count, components) is chosen on :func:`validation_tests` among
-    the module defaults of :mod:`lfdbook.baselines.classical` (``sweep="full"``) or the few sizes of
+    the defaults of :mod:`lfdbook.baselines.promp` and :mod:`lfdbook.baselines.gmm_gmr`
+    (``sweep="full"``) or the few sizes of
     :data:`SMALL_SWEEP` (``"small"``, for the smoke profile), then
     the chosen model (fitted on the training split) is scored on the saved test set.  These
     fits are deterministic, so each method has one "run".  Returns ``{method: run}`` with
     ``mad``/``mse`` per test, ``examples``, ``size``, the sweep's ``candidates`` and ``val_mad``,
     and ``wall_s``.
     """
-    from lfdbook.baselines import classical as mb
+    from lfdbook.baselines import gmm_gmr as mb
+    from lfdbook.baselines.promp import sweep_basis_counts
 
     unknown = set(methods) - set(CLASSICAL_METHODS)
     if unknown:
@@ -417,8 +419,8 @@ def classical_baselines(dataset: str, *, methods=CLASSICAL_METHODS,
     val_tests = validation_tests(dataset)
     small = sweep == "small"
     sweeps = {
-        "ProMP": lambda: mb.select_promp_basis(
-            train, val, val_tests, **({"counts": SMALL_SWEEP["ProMP"]} if small else {})),
+        "ProMP": lambda: sweep_basis_counts(
+            train, val, val_tests, SMALL_SWEEP["ProMP"] if small else None, tie_rtol=0.01),
         "GMM-GMR": lambda: mb.select_gmm_components(
             train, val, val_tests, SMALL_SWEEP["GMM-GMR"] if small else None),
         "GMR (time input)": lambda: mb.select_gmm_components(
@@ -433,7 +435,7 @@ def classical_baselines(dataset: str, *, methods=CLASSICAL_METHODS,
         out[method] = {
             "method": method, "dataset": dataset, "seed": 0, "size": int(sweep.best),
             "candidates": np.asarray(sweep.candidates).tolist(),
-            "val_mad": np.asarray(sweep.val_mad).tolist(),
+            "val_mad": np.asarray(sweep.score).tolist(),
             "mad": res["mad"].tolist(), "mse": res["mse"].tolist(),
             "examples": [np.asarray(sweep.model.predict(t.obs_t, t.obs_y, train.t))[:, 0]
                          .tolist() for t in tests[:N_EXAMPLES]],

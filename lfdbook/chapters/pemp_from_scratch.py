@@ -29,12 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lfdbook.baselines.promp import (
-    DEFAULT_COUNTS,
-    ContextualProMP,
-    oracle_best_on,
-    select_basis_count,
-)
+from lfdbook.baselines.promp import DEFAULT_COUNTS, ProMP, oracle_best_on, sweep_basis_counts
 from lfdbook.data import periodic
 from lfdbook.data.demonstrations import Demonstrations
 from lfdbook.models.cnp import CNMP
@@ -311,18 +306,18 @@ def promp_baseline(setup: PeriodicSetup, counts=DEFAULT_COUNTS) -> dict:
     Returns a dict of ``{name: {"count", "unobserved", "full"}}`` plus the two sweeps.
     """
     start = time.perf_counter()
-    sweep = select_basis_count(setup.fit_part, setup.val, setup.val_tests, counts)
+    sweep = sweep_basis_counts(setup.fit_part, setup.val, setup.val_tests, counts)
     oracle = oracle_best_on(setup.train, setup.test, setup.tests, counts)
-    chosen = ContextualProMP(sweep.count).fit(setup.train)
-    best = ContextualProMP(oracle.count).fit(setup.train)
+    chosen = ProMP(sweep.best, contextual=True).fit(setup.train)
+    best = ProMP(oracle.best, contextual=True).fit(setup.train)
 
     def context_only(ot, oy, qt, ctx):
         return chosen.predict(ot[:0], oy[:0], qt, ctx)
 
     out = {}
-    for name, count, predict in (("ProMP", sweep.count, chosen.predict),
-                                 ("ProMP (oracle count)", oracle.count, best.predict),
-                                 ("ProMP (frequency only)", sweep.count, context_only)):
+    for name, count, predict in (("ProMP", sweep.best, chosen.predict),
+                                 ("ProMP (oracle count)", oracle.best, best.predict),
+                                 ("ProMP (frequency only)", sweep.best, context_only)):
         scores = periodic.score_periodic_tests(predict, setup.test, setup.tests)
         out[name] = {"count": int(count), "unobserved": scores.unobserved,
                      "full": scores.full}

@@ -1,28 +1,12 @@
-"""The classical movement-primitive baselines of thesis Table 4.1 (Section 4.4.3).
+"""The GMM-GMR baselines of thesis Table 4.1 (Section 4.4.3).
 
 Section 4.4.3 conditions every model on two via points (one where the modes come close, one at
 the end) and scores the generated trajectory against the nearest training demonstration
-(:func:`lfdbook.evaluation.protocols.evaluate_via_point_tests`).  The three models here all have
+(:func:`lfdbook.evaluation.protocols.evaluate_via_point_tests`).  The two models here and the
+plain ProMP (:class:`lfdbook.baselines.promp.ProMP`) all have
 ``fit(demos) -> self`` and ``predict(obs_t, obs_y, query_t) -> (len(query_t), d_y)``, the mean
 trajectory given the observed points, so they plug into that protocol.  None of them uses a
 demonstration's context or labels.
-
-ProMP (:class:`ProMPBaseline`)
-    Each demonstration ``y_n(t)`` is fitted by the weights of movement_primitives' ProMP basis
-    ``Phi`` (normalised radial basis functions, :func:`lfdbook.baselines.promp.rbf_basis`):
-    ``w_n = (Phi^T Phi + lambda I)^+ Phi^T y_n`` per output dimension, exactly what
-    ``ProMP.weights`` computes, done for all demonstrations in one product.  The weights get the
-    maximum-likelihood Gaussian ``N(mu_w, Sigma_w)`` (sample mean and covariance, plus
-    ``reg_covar * I``).  Observing ``y_j`` at ``t_j`` with noise variance ``obs_var`` is a
-    linear-Gaussian observation ``y = H w + eps`` with ``H`` the basis rows at the observed
-    times, so conditioning on *all* observed points at once is (Paraschos et al. 2013, Eqs. 5-6)
-
-    ``mu' = mu + Sigma H^T (H Sigma H^T + R)^(-1) (y - H mu)``,
-    ``Sigma' = Sigma - Sigma H^T (H Sigma H^T + R)^(-1) H Sigma``
-
-    (:func:`condition_weight_gaussian`), which equals a chain of ``ProMP.condition_position``
-    calls (:meth:`ProMPBaseline.conditioned_promp`, the reference the tests compare with).  The
-    prediction is ``Phi(query_t) mu'``.
 
 Trajectory GMM (:class:`TrajectoryGMM`)
     The thesis author's GMM-GMR: a ``gmr.GMM`` over whole trajectories, each demonstration
@@ -57,45 +41,38 @@ Time-input GMR (:class:`TimeGMR`)
     tends to one, so the observation leaves it alone.  See :class:`TimeGMR` for why this still
     averages modes.
 
-:func:`select_promp_basis` and :func:`select_gmm_components` choose the basis count and the
-component count on validation via-point tests (demonstrations held out of training), never on
-the test set.
+:func:`select_gmm_components` chooses the component count on validation via-point tests
+(demonstrations held out of training), never on the test set, as
+:func:`lfdbook.baselines.promp.sweep_basis_counts` chooses ProMP's basis count.
 
 On the bimodal set of :mod:`lfdbook.data.synthetic` (128 training demos, 50 tests) the
-validation-chosen models score a mean MAD of 0.014 (ProMP, 30 weights), 9e-6 (trajectory GMM, 2
-components) and 0.47 (time GMR, 16 components), against Table 4.1's 0.312 (ProMP) and 0.096
-(GMM-GMR).  The set is two sinusoids plus one constant offset per demonstration, a
-two-parameter family that even a single Gaussian spans, and the two via points (the end one
-separates the modes by 1) pin both parameters: conditioned properly, the linear-Gaussian models
-do not average the modes there.  An unconditioned ProMP does (its mean scores 0.52, the
-distance from the average of the modes).
+validation-chosen models score a mean MAD of 9e-6 (trajectory GMM, 2 components) and 0.47 (time
+GMR, 16 components), against Table 4.1's 0.096 (GMM-GMR) and 0.014 for the plain ProMP of
+:mod:`lfdbook.baselines.promp` (30 weights).  The set is two sinusoids plus one constant offset
+per demonstration, a two-parameter family that even a single Gaussian spans, and the two via
+points pin both parameters; the time-input GMR, a density over points, still averages modes.
 """
 
 from __future__ import annotations
 
-import numbers
-from typing import NamedTuple
-
 import numpy as np
 from gmr import GMM
 from gmr.gmm import kmeansplusplus_initialization
-from movement_primitives.promp import ProMP
 from scipy.special import logsumexp
 
-from lfdbook.baselines.promp import (
-    _check_count,
-    _check_counts,
-    check_obs_var,
-    condition_weight_gaussian,
-    rbf_basis,
+from lfdbook.baselines.base import (
+    SizeSweep,
+    ViaPointModel,
+    check_demos,
+    check_seed,
+    sweep_sizes,
 )
+from lfdbook.baselines.promp import validation_score
 from lfdbook.data.demonstrations import Demonstrations
-from lfdbook.evaluation.protocols import ViaPointTest, evaluate_via_point_tests
-from lfdbook.validation import as_array, check_positive_float, check_positive_int
+from lfdbook.validation import check_positive_float, check_positive_int
 
-#: Candidate basis counts per dimension for :func:`select_promp_basis`: the thesis author's range
-#: (8 to 30) in roughly geometric steps, dense where smooth few-cycle trajectories need it.
-PROMP_BASIS_COUNTS = (8, 10, 12, 15, 20, 25, 30)
+__all__ = ["TIME_GMR_COUNTS", "TRAJECTORY_GMM_COUNTS", "TimeGMR", "TrajectoryGMM", "fit_gmm",
+           "interpolation_matrix", "mean_pairwise_distance", "select_gmm_components"]
 
 #: Candidate component counts of :class:`TrajectoryGMM`: from one Gaussian (a ProMP-like model
 #: in trajectory space) to 12, for sets of about a hundred demonstrations and a few modes.  The
@@ -171,20 +148,6 @@ def fit_gmm(points: np.ndarray, n_components: int, *, random_state: int, init_pa
     return gmm
 
 
-def _check_demos(demos) -> Demonstrations:
-    if not isinstance(demos, Demonstrations):
-        raise TypeError(f"demos must be a Demonstrations, got {type(demos).__name__}")
-    return demos
-
-
-def _check_seed(name: str, value) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise TypeError(f"{name} must be an integer, got {value!r}")
-    if value < 0:
-        raise ValueError(f"{name} must be >= 0, got {value}")
-    return int(value)
-
-
 def _check_fraction(name: str, value) -> float:
     value = check_positive_float(name, value)
     if value > 1:
@@ -198,139 +161,9 @@ def _check_init(value) -> str:
     return value
 
 
-def _check_times(name: str, t: np.ndarray) -> np.ndarray:
-    if t.size and (t.min() < 0 or t.max() > 1):
-        raise ValueError(f"{name} must lie in [0, 1] (normalised time), got values in "
-                         f"[{t.min():.4g}, {t.max():.4g}]")
-    return t
-
-
-class _ViaPointModel:
-    """Argument checks shared by the baselines (fitted state lives in ``d_y_``)."""
-
-    d_y_: int | None = None
-
-    def _check_fitted(self):
-        if self.d_y_ is None:
-            raise RuntimeError(f"call {type(self).__name__}.fit(demos) before predicting")
-
-    def _check_obs(self, obs_t, obs_y) -> tuple[np.ndarray, np.ndarray]:
-        obs_t = _check_times("obs_t", as_array("obs_t", obs_t, ndim=1, allow_empty=True))
-        y = as_array("obs_y", obs_y, ndim=(1, 2), allow_empty=True)
-        if y.ndim == 1 and self.d_y_ == 1:
-            y = y[:, None]
-        if y.shape != (len(obs_t), self.d_y_):
-            raise ValueError(f"obs_y must have shape ({len(obs_t)}, {self.d_y_}) to match obs_t, "
-                             f"got {y.shape}")
-        return obs_t, y
-
-    def _check_query(self, query_t) -> np.ndarray:
-        return _check_times("query_t", as_array("query_t", query_t, ndim=1))
-
-
-# -- ProMP ------------------------------------------------------------------------------------
-
-class ProMPBaseline(_ViaPointModel):
-    """ProMP: one Gaussian over per-demonstration weights, conditioned on every observed point.
-
-    See the module docstring for the formulas (thesis Section 4.4.3, Table 4.1 "ProMP").
-
-    Parameters
-    ----------
-    n_weights_per_dim
-        Basis functions per output dimension (``K``).
-    obs_var
-        Observation noise variance of the conditioning: ``"residual"`` (default: the mean squared
-        residual of the per-demonstration weight fits per output dimension, floored at 1e-6, so
-        the mean is not forced through detail the basis cannot follow) or a positive number.
-    reg_covar
-        Added to the diagonal of the weight covariance.
-    weights_ridge
-        The ``lmbda`` of ``ProMP.weights``.
-
-    Notes
-    -----
-    Times are used as given (as ``ProMP.condition_position`` with ``t_max = 1``); for
-    demonstrations whose times end at 1, the weights are ``ProMP.weights``'.
-    """
-
-    def __init__(self, n_weights_per_dim: int = 15, *, obs_var: float | str = "residual",
-                 reg_covar: float = 1e-8, weights_ridge: float = 1e-12):
-        self.n_weights_per_dim = _check_count("n_weights_per_dim", n_weights_per_dim)
-        self.obs_var = check_obs_var(obs_var)
-        self.reg_covar = check_positive_float("reg_covar", reg_covar, allow_zero=True)
-        self.weights_ridge = check_positive_float("weights_ridge", weights_ridge,
-                                                  allow_zero=True)
-
-    def fit(self, demos: Demonstrations) -> ProMPBaseline:
-        """Fit the weights of every demonstration and their Gaussian."""
-        demos = _check_demos(demos)
-        k, d_y = self.n_weights_per_dim, demos.d_y
-        phi = rbf_basis(k, demos.t)                                           # (T, K)
-        projection = np.linalg.pinv(phi.T @ phi + self.weights_ridge * np.eye(k)) @ phi.T
-        weights = np.einsum("kt,ntd->ndk", projection, demos.Y)               # dims outer
-        fitted = np.einsum("tk,ndk->ntd", phi, weights)
-        self.residual_var_ = np.maximum(((demos.Y - fitted) ** 2).mean(axis=(0, 1)), 1e-6)
-        self.weights_ = weights.reshape(demos.n_demos, d_y * k)
-        self.weight_mean_ = self.weights_.mean(axis=0)
-        centred = self.weights_ - self.weight_mean_
-        cov = centred.T @ centred / demos.n_demos                             # maximum likelihood
-        self.weight_cov_ = cov + self.reg_covar * np.eye(d_y * k)
-        self.d_y_ = d_y
-        return self
-
-    def _obs_var(self) -> np.ndarray:
-        if self.obs_var == "residual":
-            return self.residual_var_
-        return np.full(self.d_y_, self.obs_var)
-
-    def promp(self) -> ProMP:
-        """A ``movement_primitives`` ProMP with the fitted weight distribution."""
-        self._check_fitted()
-        return ProMP(self.d_y_, self.n_weights_per_dim).from_weight_distribution(
-            self.weight_mean_.copy(), self.weight_cov_.copy())
-
-    def predict(self, obs_t, obs_y, query_t) -> np.ndarray:
-        """Mean trajectory at ``query_t`` given the observed points.
-
-        Parameters
-        ----------
-        obs_t, obs_y
-            Observed times ``(n,)`` in [0, 1] and values ``(n, d_y)``; ``n = 0`` gives the
-            unconditioned mean.
-        query_t
-            Times ``(m,)`` in [0, 1].
-
-        Returns
-        -------
-        numpy.ndarray
-            ``(m, d_y)``.
-        """
-        self._check_fitted()
-        obs_t, obs_y = self._check_obs(obs_t, obs_y)
-        query_t = self._check_query(query_t)
-        mean, _ = condition_weight_gaussian(self.weight_mean_, self.weight_cov_,
-                                            self.n_weights_per_dim, obs_t, obs_y,
-                                            self._obs_var())
-        return rbf_basis(self.n_weights_per_dim, query_t) @ mean.reshape(self.d_y_, -1).T
-
-    def conditioned_promp(self, obs_t, obs_y) -> ProMP:
-        """The slow reference: ``ProMP.condition_position`` point by point, keeping each result.
-
-        Its ``mean_trajectory`` on times that end at 1 equals :meth:`predict`.
-        """
-        self._check_fitted()
-        obs_t, obs_y = self._check_obs(obs_t, obs_y)
-        promp = self.promp()
-        y_cov = np.diag(self._obs_var())
-        for t, y in zip(obs_t, obs_y, strict=True):
-            promp = promp.condition_position(y, y_cov=y_cov, t=t, t_max=1.0)
-        return promp
-
-
 # -- GMM over whole trajectories --------------------------------------------------------------
 
-class TrajectoryGMM(_ViaPointModel):
+class TrajectoryGMM(ViaPointModel):
     """GMM-GMR over whole trajectory vectors (the thesis author's GMM-GMR of Table 4.1).
 
     See the module docstring for the PCA reduction and the conditioning (thesis Section 4.4.3).
@@ -364,14 +197,14 @@ class TrajectoryGMM(_ViaPointModel):
         self.explained_variance = _check_fraction("explained_variance", explained_variance)
         self.max_latent_dims = (None if max_latent_dims is None
                                 else check_positive_int("max_latent_dims", max_latent_dims))
-        self.random_state = _check_seed("random_state", random_state)
+        self.random_state = check_seed("random_state", random_state)
         self.init_params = _check_init(init_params)
         self.reg_covar = check_positive_float("reg_covar", reg_covar, allow_zero=True)
         self.min_noise_var = check_positive_float("min_noise_var", min_noise_var)
 
     def fit(self, demos: Demonstrations) -> TrajectoryGMM:
         """PCA of the flattened demonstrations, then EM on their scores."""
-        demos = _check_demos(demos)
+        demos = check_demos(demos)
         n = demos.n_demos
         if n < max(2, self.n_components):
             raise ValueError(f"demos has {n} demonstrations; TrajectoryGMM needs at least 2 and "
@@ -432,7 +265,7 @@ class TrajectoryGMM(_ViaPointModel):
     def predict(self, obs_t, obs_y, query_t) -> np.ndarray:
         """Conditional mean trajectory at ``query_t``, ``(m, d_y)``.
 
-        See :meth:`ProMPBaseline.predict` for the arguments.
+        See :meth:`lfdbook.baselines.promp.ProMP.predict` for the arguments.
         """
         self._check_fitted()
         query_t = self._check_query(query_t)
@@ -444,7 +277,7 @@ class TrajectoryGMM(_ViaPointModel):
 
 # -- GMR with time as input -------------------------------------------------------------------
 
-class TimeGMR(_ViaPointModel):
+class TimeGMR(ViaPointModel):
     """Classic time-input GMR over ``(t, y)`` points, with component reweighting by via points.
 
     The formulas are in the module docstring (thesis Section 4.4.3, the GMM-GMR family).
@@ -469,13 +302,13 @@ class TimeGMR(_ViaPointModel):
     def __init__(self, n_components: int = 8, *, random_state: int = 0,
                  init_params: str = "kmeans++", reg_covar: float = 1e-6):
         self.n_components = check_positive_int("n_components", n_components)
-        self.random_state = _check_seed("random_state", random_state)
+        self.random_state = check_seed("random_state", random_state)
         self.init_params = _check_init(init_params)
         self.reg_covar = check_positive_float("reg_covar", reg_covar, allow_zero=True)
 
     def fit(self, demos: Demonstrations) -> TimeGMR:
         """EM on the ``n_demos * n_steps`` points ``(t, y)``."""
-        demos = _check_demos(demos)
+        demos = check_demos(demos)
         points = np.column_stack([np.tile(demos.t, demos.n_demos),
                                   demos.Y.reshape(-1, demos.d_y)])
         if len(points) < self.n_components:
@@ -516,7 +349,7 @@ class TimeGMR(_ViaPointModel):
     def predict(self, obs_t, obs_y, query_t) -> np.ndarray:
         """GMR mean at ``query_t`` with the via-point priors, ``(m, d_y)``.
 
-        See :meth:`ProMPBaseline.predict` for the arguments.
+        See :meth:`lfdbook.baselines.promp.ProMP.predict` for the arguments.
         """
         self._check_fitted()
         query_t = self._check_query(query_t)
@@ -528,68 +361,15 @@ class TimeGMR(_ViaPointModel):
 
 # -- choosing the size on validation tests ----------------------------------------------------
 
-class ValidationSweep(NamedTuple):
-    """The chosen size, every candidate's mean validation MAD, and the chosen model (fitted)."""
-
-    best: int
-    candidates: np.ndarray
-    val_mad: np.ndarray
-    model: _ViaPointModel
-
-
-def _check_tests(val: Demonstrations, val_tests) -> list[ViaPointTest]:
-    _check_demos(val)
-    tests = list(val_tests) if not isinstance(val_tests, str | bytes) else None
-    if not tests or not all(isinstance(v, ViaPointTest) for v in tests):
-        raise TypeError("val_tests must be a non-empty list of ViaPointTest "
-                        "(lfdbook.evaluation.protocols.via_point_tests on the validation set)")
-    if max(v.demo for v in tests) >= val.n_demos:
-        raise ValueError("val_tests refer to demonstrations that val does not have: draw them "
-                         "from the validation set")
-    return tests
-
-
-def _sweep(make, candidates, train, val, val_tests, tie_rtol) -> ValidationSweep:
-    train = _check_demos(train)
-    tie_rtol = check_positive_float("tie_rtol", tie_rtol, allow_zero=True)
-    tests = _check_tests(val, val_tests)
-    models, mad = [], np.empty(len(candidates))
-    for j, size in enumerate(candidates):
-        model = make(int(size)).fit(train)
-        mad[j] = evaluate_via_point_tests(model.predict, val, tests)["mad"].mean()
-        models.append(model)
-    # Scores within tie_rtol of the best count as equal; the first listed (smallest) one wins.
-    best = int(np.flatnonzero(mad <= mad.min() * (1 + tie_rtol))[0])
-    return ValidationSweep(int(candidates[best]), np.asarray(candidates), mad, models[best])
-
-
-def select_promp_basis(train: Demonstrations, val: Demonstrations, val_tests,
-                       counts=PROMP_BASIS_COUNTS, *, tie_rtol: float = 0.01,
-                       **model_kwargs) -> ValidationSweep:
-    """Choose :class:`ProMPBaseline`'s basis count by the mean MAD on validation via-point tests.
-
-    Each count is fitted on ``train`` and scored by
-    :func:`lfdbook.evaluation.protocols.evaluate_via_point_tests` on ``val_tests``, drawn from
-    ``val`` (demonstrations held out of ``train``).  The default candidates are
-    :data:`PROMP_BASIS_COUNTS`; ``model_kwargs`` go to :class:`ProMPBaseline`.  The first
-    candidate (list them smallest first) whose mean MAD is within ``tie_rtol`` (relative) of the
-    best is chosen, so that differences in the noise (a trajectory GMM scores 9.0e-6 with 2 or
-    with 8 components on the bimodal set) do not pick a bigger model.
-    """
-    counts = _check_counts(counts)
-    return _sweep(lambda k: ProMPBaseline(k, **model_kwargs), counts, train, val, val_tests,
-                  tie_rtol)
-
-
 def select_gmm_components(train: Demonstrations, val: Demonstrations, val_tests, counts=None,
                           *, model_class=TrajectoryGMM, tie_rtol: float = 0.01,
-                          **model_kwargs) -> ValidationSweep:
+                          **model_kwargs) -> SizeSweep:
     """Choose the component count of a GMM baseline by the mean MAD on validation tests.
 
     ``model_class`` is :class:`TrajectoryGMM` (default) or :class:`TimeGMR`; ``counts`` defaults
     to its ``candidate_counts`` (:data:`TRAJECTORY_GMM_COUNTS`, :data:`TIME_GMR_COUNTS`).  See
-    :func:`select_promp_basis` for the protocol and ``tie_rtol``; ``model_kwargs`` go to
-    ``model_class``.
+    :func:`lfdbook.baselines.promp.sweep_basis_counts` for the protocol and ``tie_rtol``;
+    ``model_kwargs`` go to ``model_class``.
     """
     if model_class not in (TrajectoryGMM, TimeGMR):
         raise TypeError(f"model_class must be TrajectoryGMM or TimeGMR, got {model_class!r}")
@@ -600,5 +380,6 @@ def select_gmm_components(train: Demonstrations, val: Demonstrations, val_tests,
     counts = np.array([check_positive_int(f"counts[{i}]", c) for i, c in enumerate(counts)], int)
     if counts.size == 0:
         raise ValueError("counts is empty")
-    return _sweep(lambda c: model_class(c, **model_kwargs), counts, train, val, val_tests,
-                  tie_rtol)
+    score = validation_score(val, val_tests, "mad")
+    return sweep_sizes(lambda c: model_class(c, **model_kwargs), counts, train, score,
+                       tie_rtol=tie_rtol)
