@@ -47,7 +47,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from lfdbook.chapters import cnep_from_scratch as cf
-from lfdbook.chapters.cnep_benchmarks import PE_DIM, VARIANT_WEIGHTS
+from lfdbook.chapters.common import PE_DIM, VARIANT_WEIGHTS
 from lfdbook.evaluation import cnep_protocol
 from lfdbook.models.cnep import (
     CNEP,

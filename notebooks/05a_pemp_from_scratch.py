@@ -42,6 +42,7 @@ import torch
 import lfdbook
 from lfdbook.baselines.promp import ProMP
 from lfdbook.chapters import pemp_from_scratch as px
+from lfdbook.chapters.common import MODEL_SIZES, make_periodic_model
 from lfdbook.models.cnp import CNMP
 from lfdbook.models.pemp import PEMP
 from lfdbook.models.phases import PositionalEncoding, step_index_scale
@@ -185,13 +186,13 @@ same = torch.equal(pemp_by_hand(*obs, query, gamma_o, gamma_q)[0],
 print(f"CNMP with the encoding as phase == lfdbook.models.pemp.PEMP: {same}")
 assert same
 for kind in ("CNMP", "PEMP"):
-    model = px.make_periodic_model(kind)
+    model = make_periodic_model(kind)
     print(f"{kind}: {sum(p.numel() for p in model.parameters()):,} parameters")
-n_params = {size: sum(p.numel() for p in px.make_periodic_model("PEMP", size).parameters())
-            for size in px.MODEL_SIZES}
-n_cnmp = sum(p.numel() for p in px.make_periodic_model("CNMP").parameters())
+n_params = {size: sum(p.numel() for p in make_periodic_model("PEMP", size).parameters())
+            for size in MODEL_SIZES}
+n_cnmp = sum(p.numel() for p in make_periodic_model("CNMP").parameters())
 for size in px.SMALLER_SIZES:
-    print(f"{size} PEMP (widths {px.MODEL_SIZES[size][1]}): {n_params[size]:,} parameters, "
+    print(f"{size} PEMP (widths {MODEL_SIZES[size][1]}): {n_params[size]:,} parameters, "
           f"{100 * n_params[size] / n_cnmp:.0f} % of CNMP's")
 
 # %% [markdown]

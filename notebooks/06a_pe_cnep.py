@@ -52,6 +52,7 @@ import numpy as np
 
 import lfdbook
 from lfdbook.chapters import pe_cnep as bp
+from lfdbook.models.sizing import n_params
 from lfdbook.profiles import get_profile
 from lfdbook.seeding import seed_everything
 
@@ -123,7 +124,7 @@ for name, enc in [("this study", bp.make_phase("positional")),
           f"{np.array2string(cycles, precision=2)}")
 
 # %%
-counts = {m: bp.n_params(bp.make_model(m)) for m in bp.METHODS}
+counts = {m: n_params(bp.make_model(m)) for m in bp.METHODS}
 for m in bp.METHODS:
     print(f"{m:13s} phase {bp.PHASES[m]:18s} hidden width {bp.matched_width(m):3d}   "
           f"{counts[m]:,} parameters")

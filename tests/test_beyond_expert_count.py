@@ -194,12 +194,12 @@ def test_mode_sets_extend_the_table_4_3_protocol():
 
 
 def test_score_matches_the_protocol():
-    from lfdbook.chapters import cnep_benchmarks as cx
+    from lfdbook.chapters import common
     from lfdbook.evaluation import protocols
 
     torch.manual_seed(0)
     model = CNEP(d_y=1, n_experts=2, encoder_widths=(8,), latent_dim=8, decoder_widths=(8,),
-                 phase=cx.phase_for(200)).eval()
+                 phase=common.phase_for(200)).eval()
     demos, tests = ec.split_demos(3, "val"), ec.mode_tests(3, "val")
     mine = ec.score(model, demos, tests)
     ref = protocols.evaluate_via_point_tests(lambda a, b, c: model.predict(a, b, c).mean,

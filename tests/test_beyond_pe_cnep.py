@@ -7,6 +7,7 @@ import torch
 from lfdbook.chapters import pe_cnep as bp
 from lfdbook.models.cnp import Prediction
 from lfdbook.models.phases import LinearAndPositional, PositionalEncoding
+from lfdbook.models.sizing import n_params
 
 
 def small_set(seed=0, **kw):
@@ -157,7 +158,7 @@ def test_paired_wilcoxon_sees_a_consistent_difference():
 # -- models ------------------------------------------------------------------------------------
 def test_five_models_are_parameter_matched_and_have_their_phases():
     models = {m: bp.make_model(m) for m in bp.METHODS}
-    counts = [bp.n_params(m) for m in models.values()]
+    counts = [n_params(m) for m in models.values()]
     assert (max(counts) - min(counts)) / max(counts) < 0.02
     assert isinstance(models["PE-CNEP"].phase, PositionalEncoding)
     assert isinstance(models["PE-CNEP-both"].phase, LinearAndPositional)

@@ -7,9 +7,11 @@ import numpy as np
 import pytest
 
 from lfdbook.chapters import cnep_benchmarks as cx
+from lfdbook.chapters import common
 from lfdbook.evaluation import cnep_protocol
 from lfdbook.models.cnep import CNEP
 from lfdbook.models.cnp import CNMP
+from lfdbook.models.sizing import n_params
 
 
 @pytest.mark.parametrize("dataset, k", [("bimodal", 2), ("multimodal", 4), ("modes_6", 8),
@@ -20,15 +22,15 @@ def test_cnmp_is_parameter_matched_to_its_cnep(dataset, k):
     assert isinstance(cnep, CNEP) and isinstance(cnmp, CNMP)
     assert cnep.n_experts == k
     # one hidden unit of the CNMP is D + 3 = 147 parameters, so a match is within that
-    assert abs(cx.n_params(cnmp) - cx.n_params(cnep)) <= 147
+    assert abs(n_params(cnmp) - n_params(cnep)) <= 147
 
 
 def test_thesis_sizes_without_the_encoding_give_the_authors_counts():
     # with raw time (1 input instead of 16) K = 2 is the author's ~51k and K = 4 ~85k
     for k, expected in ((2, 50_950), (4, 85_004)):
-        model = CNEP(d_y=1, n_experts=k, encoder_widths=cx.ENCODER_WIDTHS,
-                     latent_dim=cx.LATENT_DIM, decoder_widths=cx.EXPERT_WIDTHS)
-        assert cx.n_params(model) == expected
+        model = CNEP(d_y=1, n_experts=k, encoder_widths=common.ENCODER_WIDTHS,
+                     latent_dim=common.LATENT_DIM, decoder_widths=common.EXPERT_WIDTHS)
+        assert n_params(model) == expected
 
 
 def test_variants_set_the_documented_loss_weights():

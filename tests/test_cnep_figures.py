@@ -5,10 +5,11 @@ import numpy as np
 import pytest
 import torch
 
-from lfdbook.chapters import cnep_benchmarks as cx
 from lfdbook.chapters import cnep_from_scratch as cf
+from lfdbook.chapters import common
 from lfdbook.data import synthetic
 from lfdbook.models.cnp import CNMP
+from lfdbook.models.sizing import n_params
 
 
 # -- helpers -------------------------------------------------------------------------------------
@@ -34,9 +35,9 @@ def test_split_score_rejects_bad_gates(gates, match):
 
 @pytest.mark.parametrize("k", [2, 4])
 def test_matched_cnmp_has_about_the_cnep_parameter_count(k):
-    cnmp, cnep = cf.matched_cnmp(k, 200), cx.make_cnep(k, 200)
+    cnmp, cnep = cf.matched_cnmp(k, 200), common.make_cnep(k, 200)
     assert isinstance(cnmp, CNMP)
-    assert abs(cx.n_params(cnmp) - cx.n_params(cnep)) / cx.n_params(cnep) < 0.01
+    assert abs(n_params(cnmp) - n_params(cnep)) / n_params(cnep) < 0.01
     assert cnmp.encoder_widths == cnep.encoder_widths and cnmp.d_phase == cnep.d_phase
 
 
@@ -49,7 +50,7 @@ def test_matched_cnmp_rejects_bad_sizes():
 
 def test_cnep_candidates_returns_every_expert_and_the_argmax():
     torch.manual_seed(0)
-    model = cx.make_cnep(3, 200)
+    model = common.make_cnep(3, 200)
     t = np.linspace(0, 1, 200)
     out = cf.cnep_candidates(model, t[:2], np.array([[0.1], [0.2]]), t)
     assert out["experts"].shape == out["experts_std"].shape == (3, 200)

@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 
 from lfdbook.chapters import pemp_from_scratch as px
+from lfdbook.evaluation.stats import compare_methods
 
 SETUP = {"n_demos": 100, "n_steps": 1200, "n_tests": 300}
 
@@ -38,7 +39,7 @@ def test_pemp_learns_the_reduced_simple_set(runs):
 
 
 def test_pemp_beats_cnmp_on_held_out_points(runs):
-    res = px.compare_methods([runs["PEMP"]["unobserved"]], [runs["CNMP"]["unobserved"]])
+    res = compare_methods([runs["PEMP"]["unobserved"]], [runs["CNMP"]["unobserved"]])
     assert res["ratio"] < 0.6, res
     assert res["tests_won"] > 0.75, res
     assert res["wilcoxon_p"] < 1e-6, res

@@ -4,6 +4,8 @@ import numpy as np
 import pytest
 
 from lfdbook.chapters import pemp_from_scratch as px
+from lfdbook.chapters.common import make_periodic_model
+from lfdbook.evaluation.stats import compare_methods
 from lfdbook.results import ResultRow
 
 
@@ -30,9 +32,9 @@ def test_setup_and_models_reject_bad_arguments():
     with pytest.raises(ValueError, match="set_name"):
         px.periodic_setup("triangle")
     with pytest.raises(ValueError, match="kind"):
-        px.make_periodic_model("ProMP")
+        make_periodic_model("ProMP")
     with pytest.raises(ValueError, match="size"):
-        px.make_periodic_model("PEMP", "huge")
+        make_periodic_model("PEMP", "huge")
     with pytest.raises(ValueError, match="profile"):
         px.periodic_jobs("fast")
     with pytest.raises(ValueError, match="lacks"):
@@ -47,7 +49,7 @@ def test_train_periodic_rejects_unknown_recipe_settings(tiny):
 
 
 def test_models_differ_only_in_the_phase_input():
-    pemp, cnmp = px.make_periodic_model("PEMP"), px.make_periodic_model("CNMP")
+    pemp, cnmp = make_periodic_model("PEMP"), make_periodic_model("CNMP")
     n_pemp = sum(p.numel() for p in pemp.parameters())
     n_cnmp = sum(p.numel() for p in cnmp.parameters())
     # 26 extra input columns in the first encoder layer and the first decoder layer (256 each)
@@ -105,7 +107,7 @@ def test_table_5_1_rows_and_significance_on_a_made_up_case():
     vs = out["tests"]["simple"]["CNMP"]
     assert vs["tests_won"] == 1.0 and vs["wilcoxon_p"] < 1e-6 and vs["welch_p"] < 1e-3
     # the test is one-sided: the reverse comparison is not significant
-    assert px.compare_methods(bad, good)["wilcoxon_p"] > 0.99
+    assert compare_methods(bad, good)["wilcoxon_p"] > 0.99
 
 
 def test_figure_5_4_convergence_on_made_up_curves():

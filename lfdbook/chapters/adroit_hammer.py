@@ -21,7 +21,7 @@ import numpy as np
 
 from lfdbook.baselines.base import sweep_sizes
 from lfdbook.baselines.promp import ProMP
-from lfdbook.chapters.pemp_from_scratch import make_periodic_model
+from lfdbook.chapters.common import make_periodic_model
 from lfdbook.data.demonstrations import Demonstrations
 from lfdbook.results import ResultRow
 from lfdbook.seeding import check_seed, seed_everything

@@ -315,31 +315,31 @@ def matched_cnmp_width(d_y: int = 7, n_steps: int = N_STEPS) -> int:
     A one-hidden-layer query network of width ``h`` on ``D`` inputs with ``2 d_y`` outputs has
     ``(D + 1 + 2 d_y) h + 2 d_y`` parameters; ``h`` matches the CNEP's gate plus experts.
     """
-    from lfdbook.chapters import cnep_benchmarks as cx
+    from lfdbook.chapters import common
+    from lfdbook.models.sizing import n_params, one_layer_width
 
     cnep = make_model("CNEP", d_y=d_y, n_steps=n_steps)
-    rest = cx.n_params(cnep.gate) + cx.n_params(cnep.experts)
-    d_in = cx.LATENT_DIM + cx.PE_DIM
-    return max(1, round((rest - 2 * d_y) / (d_in + 1 + 2 * d_y)))
+    rest = n_params(cnep.gate) + n_params(cnep.experts)
+    return one_layer_width(rest, common.LATENT_DIM + common.PE_DIM, 2 * d_y)
 
 
 def make_model(method: str, *, d_y: int = 7, n_steps: int = N_STEPS):
     """The CNMP or CNEP of Chapter 4's synthetic sizes (:mod:`lfdbook.chapters.cnep_benchmarks`):
     one hidden layer of 128 in the encoder and in each expert, latent 128, the positional phase;
     the CNMP's query network is widened to the CNEP's parameter count."""
-    from lfdbook.chapters import cnep_benchmarks as cx
+    from lfdbook.chapters import common
     from lfdbook.models.cnep import CNEP
     from lfdbook.models.cnp import CNMP
 
     d_y = check_positive_int("d_y", d_y)
     if method == "CNEP":
-        return CNEP(d_y=d_y, n_experts=N_EXPERTS, encoder_widths=cx.ENCODER_WIDTHS,
-                    latent_dim=cx.LATENT_DIM, decoder_widths=cx.EXPERT_WIDTHS,
-                    phase=cx.phase_for(n_steps))
+        return CNEP(d_y=d_y, n_experts=N_EXPERTS, encoder_widths=common.ENCODER_WIDTHS,
+                    latent_dim=common.LATENT_DIM, decoder_widths=common.EXPERT_WIDTHS,
+                    phase=common.phase_for(n_steps))
     if method == "CNMP":
-        return CNMP(d_y=d_y, encoder_widths=cx.ENCODER_WIDTHS, latent_dim=cx.LATENT_DIM,
+        return CNMP(d_y=d_y, encoder_widths=common.ENCODER_WIDTHS, latent_dim=common.LATENT_DIM,
                     decoder_widths=(matched_cnmp_width(d_y, n_steps),),
-                    phase=cx.phase_for(n_steps))
+                    phase=common.phase_for(n_steps))
     raise ValueError(f"method must be one of {METHODS}, got {method!r}")
 
 

@@ -47,21 +47,25 @@ from pathlib import Path
 import numpy as np
 
 from lfdbook import paths
+from lfdbook.chapters.common import (
+    ENCODER_WIDTHS,
+    LATENT_DIM,
+    VARIANT_WEIGHTS,
+    make_cnep,
+    matched_cnmp_width,
+    mode_gates,
+    phase_for,
+    score_model,
+)
 from lfdbook.evaluation import cnep_protocol, protocols
-from lfdbook.models.cnep import CNEP, LossWeights
+from lfdbook.evaluation.stats import compare_methods
+from lfdbook.models.cnep import CNEP
 from lfdbook.models.cnp import CNMP
-from lfdbook.models.phases import PositionalEncoding, step_index_scale
+from lfdbook.models.sizing import n_params
 from lfdbook.profiles import get_profile
 from lfdbook.seeding import check_seed, seed_everything
 from lfdbook.training import fit
 from lfdbook.validation import check_positive_int
-
-#: Positional-encoding features of every Chapter 4 network (frequencies scaled by 0.2).
-PE_DIM = 16
-#: Encoder, latent and expert sizes of the thesis' synthetic runs.
-ENCODER_WIDTHS = (128,)
-LATENT_DIM = 128
-EXPERT_WIDTHS = (128,)
 
 #: The author's recipes (Section 4.4.3 and the public code).
 RECIPES = {
@@ -72,13 +76,6 @@ RECIPES = {
 DEFAULT_EXPERTS = {"unimodal": 2, "bimodal": 2, "multimodal": 4,
                    "modes_2": 2, "modes_4": 4, "modes_6": 6}
 
-#: Loss weights of the Table 4.2 variants, relative to the author's (before rescaling by K).
-VARIANT_WEIGHTS = {
-    "CNEP": LossWeights(),
-    "CNEP-Uni": LossWeights(batch=0.0),
-    "CNEP-UnSpec": LossWeights(ind=0.0),
-    "CNEP-Rec": LossWeights(batch=0.0, ind=0.0),
-}
 NEURAL_METHODS = ("CNMP", *VARIANT_WEIGHTS)
 #: Methods :func:`train_job` trains (Stable MP is a seeded neural baseline, too).
 TRAINED_METHODS = (*NEURAL_METHODS, "Stable MP")
@@ -95,37 +92,6 @@ def recipe_for(dataset: str) -> dict:
     """The training recipe for ``dataset`` (a copy)."""
     cnep_protocol.dataset_spec(dataset)
     return dict(RECIPES["unimodal" if dataset == "unimodal" else "default"])
-
-
-def phase_for(n_steps: int) -> PositionalEncoding:
-    return PositionalEncoding(PE_DIM, step_index_scale(n_steps))
-
-
-def n_params(model) -> int:
-    return sum(p.numel() for p in model.parameters())
-
-
-def make_cnep(n_experts: int, n_steps: int, variant: str = "CNEP") -> CNEP:
-    """A CNEP of the thesis' synthetic sizes with ``variant``'s loss weights."""
-    if variant not in VARIANT_WEIGHTS:
-        raise ValueError(f"variant must be one of {sorted(VARIANT_WEIGHTS)}, got {variant!r}")
-    return CNEP(d_y=1, n_experts=check_positive_int("n_experts", n_experts),
-                encoder_widths=ENCODER_WIDTHS, latent_dim=LATENT_DIM,
-                decoder_widths=EXPERT_WIDTHS, phase=phase_for(n_steps),
-                loss_weights=VARIANT_WEIGHTS[variant])
-
-
-def matched_cnmp_width(n_experts: int, n_steps: int) -> int:
-    """The query-network width of a CNMP with as many parameters as a K-expert CNEP.
-
-    Both share the encoder; a one-hidden-layer query network of width ``h`` on ``D`` inputs
-    with two outputs has ``(D + 3) h + 2`` parameters, so ``h`` is the nearest integer to the
-    CNEP's gate-plus-experts count minus 2, over ``D + 3``.
-    """
-    cnep = make_cnep(n_experts, n_steps)
-    d_in = LATENT_DIM + PE_DIM
-    rest = n_params(cnep.gate) + n_params(cnep.experts)
-    return max(1, round((rest - 2) / (d_in + 3)))
 
 
 def make_model(method: str, dataset: str, n_experts: int | None = None):
@@ -147,16 +113,6 @@ def make_model(method: str, dataset: str, n_experts: int | None = None):
 
 
 # -- one training ---------------------------------------------------------------------------------
-def score_model(model, train, tests, *, mode: str | None = None) -> dict:
-    """Per-test ``mad`` and ``mse`` of a network on the via-point ``tests`` (lists)."""
-    if mode is None:
-        predict = lambda ot, oy, qt: model.predict(ot, oy, qt).mean  # noqa: E731
-    else:
-        predict = lambda ot, oy, qt: model.predict(ot, oy, qt, mode=mode).mean  # noqa: E731
-    res = protocols.evaluate_via_point_tests(predict, train, tests)
-    return {"mad": res["mad"].tolist(), "mse": res["mse"].tolist()}
-
-
 def train_job(job: dict, *, progress: bool = False, keep_model: bool = False,
               gate_every: int = 0) -> dict:
     """Train and score one network described by ``job``.
@@ -230,20 +186,6 @@ def _train_stable_mp(job, train, tests, *, progress, keep_model) -> dict:
     if keep_model:
         out["model"] = model
     return out
-
-
-def mode_gates(model: CNEP, demos, *, n_obs: int = 3, seed: int = 11) -> np.ndarray:
-    """Mean gate probabilities per mode, given ``n_obs`` random points of each demonstration.
-
-    Returns ``(n_modes, K)``: row ``c`` is the average gate of the demonstrations labelled ``c``.
-    """
-    rng = np.random.default_rng(seed)
-    idx = np.stack([np.sort(rng.choice(demos.n_steps, n_obs, replace=False))
-                    for _ in range(demos.n_demos)])
-    rows = np.arange(demos.n_demos)[:, None]
-    gate = model.predict(demos.t[idx], demos.Y[rows, idx], demos.t[idx[:, :1]]).gate
-    labels = demos.labels
-    return np.stack([gate[labels == c].mean(axis=0) for c in np.unique(labels)])
 
 
 def check_job(job) -> dict:
@@ -480,8 +422,6 @@ def _summarise(methods: dict[str, list[dict]], column: str, rows: list, table: l
 
 
 def _compare(methods, best: str, others) -> dict:
-    from lfdbook.chapters.pemp_from_scratch import compare_methods
-
     if not methods.get(best):
         return {}
     a = [r["mad"] for r in methods[best]]
@@ -495,7 +435,7 @@ def table_4_1(runs, classical: dict[str, dict]) -> dict:
     Returns ``{"rows": [ResultRow], "table": [dict], "tests": {dataset: {other: {...}}}}``:
     mean ± std over seeds of the per-seed mean MAD (``nearest_demo_mad``, the thesis' number)
     and MSE, a tidy table (with the spread over tests, the thesis' ±), and one-sided tests of
-    CNEP against every other method (:func:`lfdbook.chapters.pemp_from_scratch.compare_methods` on
+    CNEP against every other method (:func:`lfdbook.evaluation.stats.compare_methods` on
     MAD).
     """
     rows, table, tests = [], [], {}

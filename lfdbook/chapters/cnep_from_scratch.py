@@ -27,12 +27,13 @@ import time
 import numpy as np
 import torch
 
-from lfdbook.chapters import cnep_benchmarks as cx
+from lfdbook.chapters import common
 from lfdbook.data import synthetic
 from lfdbook.data.demonstrations import Demonstrations
 from lfdbook.evaluation import cnep_protocol, protocols
 from lfdbook.models.cnep import CNEP
 from lfdbook.models.cnp import CNMP
+from lfdbook.models.sizing import n_params
 from lfdbook.seeding import check_seed, seed_everything
 from lfdbook.training import fit
 from lfdbook.validation import check_positive_float, check_positive_int
@@ -53,7 +54,7 @@ def split_score(gates) -> float:
     """How cleanly a gate separates the modes: 1 for one distinct expert per mode.
 
     ``gates`` is ``(n_modes, K)``, row ``c`` the mean gate of mode ``c``'s trajectories (as
-    :func:`lfdbook.chapters.cnep_benchmarks.mode_gates` returns).  The score is the largest mean of
+    :func:`lfdbook.chapters.common.mode_gates` returns).  The score is the largest mean of
     ``gates[c, e_c]`` over assignments of *distinct* experts ``e_c`` to the modes: 1 when each
     mode goes with certainty to its own expert, ``1/K``-ish for a uniform gate, and for ``K = 2``
     also 0.5 when both modes go to the same expert (a collapse).  Needs ``n_modes <= K``.
@@ -72,13 +73,13 @@ def split_score(gates) -> float:
 
 
 def matched_cnmp(n_experts: int, n_steps: int) -> CNMP:
-    """A CNMP with the encoder of :func:`lfdbook.chapters.cnep_benchmarks.make_cnep` and one hidden
+    """A CNMP with the encoder of :func:`lfdbook.chapters.common.make_cnep` and one hidden
     query layer widened to as many parameters as the ``n_experts``-expert CNEP."""
     n_experts = check_positive_int("n_experts", n_experts)
     n_steps = check_positive_int("n_steps", n_steps, minimum=2)
-    return CNMP(d_y=1, encoder_widths=cx.ENCODER_WIDTHS, latent_dim=cx.LATENT_DIM,
-                decoder_widths=(cx.matched_cnmp_width(n_experts, n_steps),),
-                phase=cx.phase_for(n_steps))
+    return CNMP(d_y=1, encoder_widths=common.ENCODER_WIDTHS, latent_dim=common.LATENT_DIM,
+                decoder_widths=(common.matched_cnmp_width(n_experts, n_steps),),
+                phase=common.phase_for(n_steps))
 
 
 @torch.no_grad()
@@ -133,14 +134,14 @@ def _train_pair(demos: Demonstrations, n_experts: int, n_iters: int, seed: int,
     out = {}
     for kind in ("CNEP", "CNMP"):
         seed_everything(seed)
-        model = (cx.make_cnep(n_experts, demos.n_steps) if kind == "CNEP"
+        model = (common.make_cnep(n_experts, demos.n_steps) if kind == "CNEP"
                  else matched_cnmp(n_experts, demos.n_steps))
         start = time.perf_counter()
         history = fit(model, demos, demos, n_iters=n_iters, seed=seed,
                       shared_times=kind == "CNEP", progress=False,
                       val_every=max(1, min(500, n_iters // 4)), **dict(RECIPE, lr=lr))
         out[kind] = {"model": model.eval(), "wall_s": time.perf_counter() - start,
-                     "n_params": cx.n_params(model), "best_val_mse": history.best_val_mse}
+                     "n_params": n_params(model), "best_val_mse": history.best_val_mse}
     return out
 
 
@@ -152,13 +153,13 @@ def gate_trace(variant: str = "CNEP", n_iters: int = 4000, seed: int = 0, every:
     Thesis Section 4.2.3.2 (the gate and the three loss terms) and Table 4.2 (the variants).
     The gate is measured on the validation split of ``dataset``
     (:func:`lfdbook.evaluation.cnep_protocol.cnep_dataset`): each demonstration is conditioned on
-    the same 3 random points every time (:func:`lfdbook.chapters.cnep_benchmarks.mode_gates`).
+    the same 3 random points every time (:func:`lfdbook.chapters.common.mode_gates`).
 
     Parameters
     ----------
     variant
         ``"CNEP"`` (all three terms), ``"CNEP-Uni"``, ``"CNEP-UnSpec"`` or ``"CNEP-Rec"``
-        (reconstruction only); see :data:`lfdbook.chapters.cnep_benchmarks.VARIANT_WEIGHTS`.
+        (reconstruction only); see :data:`lfdbook.chapters.common.VARIANT_WEIGHTS`.
     n_iters, seed
         Training iterations; the seed of the initial weights and of the batch sampler.
     every
@@ -181,8 +182,9 @@ def gate_trace(variant: str = "CNEP", n_iters: int = 4000, seed: int = 0, every:
         50 saved tests, Section 4.4.3), ``wall_s`` (training time), ``n_params`` and the
         arguments.
     """
-    if variant not in cx.VARIANT_WEIGHTS:
-        raise ValueError(f"variant must be one of {sorted(cx.VARIANT_WEIGHTS)}, got {variant!r}")
+    if variant not in common.VARIANT_WEIGHTS:
+        raise ValueError(f"variant must be one of {sorted(common.VARIANT_WEIGHTS)}, "
+                         f"got {variant!r}")
     n_iters, seed, _ = _check_budget(n_iters, seed)
     every = check_positive_int("every", every)
     if every > n_iters:
@@ -197,12 +199,12 @@ def gate_trace(variant: str = "CNEP", n_iters: int = 4000, seed: int = 0, every:
                          f"{dataset!r}")
 
     seed_everything(seed)
-    model = cx.make_cnep(n_experts, train.n_steps, variant)
+    model = common.make_cnep(n_experts, train.n_steps, variant)
     iters, gates = [], []
 
     def record(i, m, history):
         iters.append(i)
-        gates.append(cx.mode_gates(m, val, seed=GATE_POINTS_SEED))
+        gates.append(common.mode_gates(m, val, seed=GATE_POINTS_SEED))
         m.train()
         return False
 
@@ -212,11 +214,11 @@ def gate_trace(variant: str = "CNEP", n_iters: int = 4000, seed: int = 0, every:
                   val_every=max(1, min(500, n_iters // 4)), **RECIPE)
     wall = time.perf_counter() - start
     model.eval()
-    final = cx.mode_gates(model, val, seed=GATE_POINTS_SEED)
+    final = common.mode_gates(model, val, seed=GATE_POINTS_SEED)
     routing, experts = protocols.routing_accuracy(model, val, n_obs=3,
                                                   rng=np.random.default_rng(ROUTING_SEED))
     tests = cnep_protocol.tests_for(dataset)
-    mad = float(np.mean(cx.score_model(model, train, tests)["mad"]))
+    mad = float(np.mean(common.score_model(model, train, tests)["mad"]))
     gates_arr = np.asarray(gates, dtype=float)
     out = {
         "variant": variant, "dataset": dataset, "n_experts": n_experts, "n_iters": n_iters,
@@ -229,7 +231,7 @@ def gate_trace(variant: str = "CNEP", n_iters: int = 4000, seed: int = 0, every:
         "final_gates": final, "final_split": split_score(final),
         "routing": float(routing),
         "usage": np.bincount(experts, minlength=n_experts) / len(experts),
-        "mad": mad, "wall_s": wall, "n_params": cx.n_params(model),
+        "mad": mad, "wall_s": wall, "n_params": n_params(model),
     }
     if keep_model:
         out["model"] = model
@@ -377,7 +379,7 @@ def figure_4_6(n_iters: int = 4000, seed: int = 0, *, lr: float = FIGURE_LR,
     # how the trained gate routes the four trajectories, from 20 draws of 3 points each
     repeated = Demonstrations(np.repeat(demos.Y, 20, axis=0), t,
                               labels=np.repeat(np.arange(4), 20))
-    train_gates = cx.mode_gates(cnep, repeated, seed=GATE_POINTS_SEED)
+    train_gates = common.mode_gates(cnep, repeated, seed=GATE_POINTS_SEED)
     out = {"n_iters": n_iters, "seed": seed, "t": t, "demos": shapes, "contexts": contexts,
            "train_gates": train_gates, "train_split": split_score(train_gates),
            "n_params": {k: v["n_params"] for k, v in pair.items()},

@@ -490,12 +490,12 @@ def training_settings() -> dict:
     (family, validation fraction), so that changing any of them retrains instead of silently
     loading an old checkpoint.
     """
-    from lfdbook.chapters import cnep_benchmarks as cx
+    from lfdbook.chapters import common
 
     w = LossWeights()
-    return {"recipe": RECIPE, "schedule": "cosine(0.05)", "encoder": list(cx.ENCODER_WIDTHS),
-            "latent": cx.LATENT_DIM, "experts": list(cx.EXPERT_WIDTHS),
-            "phase": cx.phase_for(200).config(), "loss": [w.rec, w.batch, w.ind],
+    return {"recipe": RECIPE, "schedule": "cosine(0.05)", "encoder": list(common.ENCODER_WIDTHS),
+            "latent": common.LATENT_DIM, "experts": list(common.EXPERT_WIDTHS),
+            "phase": common.phase_for(200).config(), "loss": [w.rec, w.batch, w.ind],
             "val_fraction": VAL_FRACTION,
             "data": _data_fingerprints(),
             "finetune": {"lr_factor": FINETUNE_LR_FACTOR, "seed_offset": FINETUNE_SEED_OFFSET,
@@ -515,13 +515,13 @@ def spec_key(spec: dict) -> str:
 
 def make_cnep(n_experts: int, batch_scale: float = 1.0) -> CNEP:
     """A CNEP of the Table 4.3 sizes, the batch-entropy weight scaled by ``batch_scale``."""
-    from lfdbook.chapters import cnep_benchmarks as cx
+    from lfdbook.chapters import common
 
     weights = LossWeights(batch=LossWeights().batch * check_positive_float(
         "batch_scale", batch_scale, allow_zero=True))
     return CNEP(d_y=1, n_experts=check_positive_int("n_experts", n_experts),
-                encoder_widths=cx.ENCODER_WIDTHS, latent_dim=cx.LATENT_DIM,
-                decoder_widths=cx.EXPERT_WIDTHS, phase=cx.phase_for(200),
+                encoder_widths=common.ENCODER_WIDTHS, latent_dim=common.LATENT_DIM,
+                decoder_widths=common.EXPERT_WIDTHS, phase=common.phase_for(200),
                 loss_weights=weights)
 
 

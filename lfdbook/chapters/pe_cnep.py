@@ -45,6 +45,7 @@ from lfdbook.data.demonstrations import Demonstrations
 from lfdbook.models.cnep import CNEP
 from lfdbook.models.cnp import CNMP
 from lfdbook.models.phases import LinearAndPositional, LinearPhase, PositionalEncoding
+from lfdbook.models.sizing import n_params, nearest_width
 from lfdbook.seeding import check_seed, seed_everything
 from lfdbook.validation import check_positive_float, check_positive_int
 
@@ -279,11 +280,6 @@ def make_phase(kind: str, n_steps: int | None = None):
     raise ValueError(f"kind must be 'linear', 'positional' or 'linear+positional', got {kind!r}")
 
 
-def n_params(model) -> int:
-    """Number of trainable parameters."""
-    return sum(p.numel() for p in model.parameters())
-
-
 def _build(method: str, width: int, d_y: int, n_experts: int):
     phase = make_phase(PHASES[method])
     hidden = (width,) * N_HIDDEN
@@ -308,21 +304,8 @@ def matched_width(method: str, d_y: int = 2, n_experts: int = N_MODES) -> int:
     if method == "PE-CNEP-both":
         return EXPERT_WIDTH
     # the count grows monotonically with the width: search the nearest
-    best, best_gap = 1, float("inf")
-    lo, hi = 1, 4 * EXPERT_WIDTH * n_experts
-    while lo <= hi:
-        mid = (lo + hi) // 2
-        count = n_params(_build(method, mid, d_y, n_experts))
-        if abs(count - target) < best_gap:
-            best, best_gap = mid, abs(count - target)
-        if count < target:
-            lo = mid + 1
-        else:
-            hi = mid - 1
-    for w in (best - 1, best + 1):  # the neighbours of the last probe
-        if w >= 1 and abs(n_params(_build(method, w, d_y, n_experts)) - target) < best_gap:
-            best, best_gap = w, abs(n_params(_build(method, w, d_y, n_experts)) - target)
-    return best
+    return nearest_width(lambda w: _build(method, w, d_y, n_experts), target,
+                         4 * EXPERT_WIDTH * n_experts)
 
 
 def make_model(method: str, *, d_y: int = 2, n_experts: int = N_MODES):

@@ -30,11 +30,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from lfdbook.baselines.promp import DEFAULT_COUNTS, ProMP, oracle_best_on, sweep_basis_counts
+from lfdbook.chapters.common import make_periodic_model
 from lfdbook.data import periodic
 from lfdbook.data.demonstrations import Demonstrations
-from lfdbook.models.cnp import CNMP
-from lfdbook.models.pemp import PEMP
-from lfdbook.models.phases import step_index_scale
+from lfdbook.evaluation.stats import compare_methods
+from lfdbook.models.sizing import n_params
 from lfdbook.results import ResultRow
 from lfdbook.seeding import check_seed, seed_everything
 from lfdbook.training import fit
@@ -49,19 +49,8 @@ PERIODIC_RECIPE = {"batch_size": 20, "n_max": 100, "m_max": 100, "lr": 1e-3}
 #: The author's learning rate, kept for the comparison in the notebook.
 THESIS_PERIODIC_LR = 3e-4
 
-#: Network sizes: (encoder hidden widths, latent size, decoder hidden widths).
-MODEL_SIZES = {
-    "thesis": ((256, 256), 256, (256, 256)),
-    "author": ((256,), 256, (256,)),  # the thesis author's code: one hidden layer of 256
-    "medium": ((128, 128), 128, (128, 128)),
-    "small": ((64, 64), 64, (64, 64)),
-}
-
 #: The smaller PEMPs of Figure 5.4's model-size comparison (28 % and 8 % of CNMP's size).
 SMALLER_SIZES = ("medium", "small")
-
-#: Dimension of the positional encoding (the author's 27, step-index scale 0.2).
-PERIODIC_PE_DIM = 27
 
 #: What each notebook profile runs (``setup``: keyword arguments of :func:`periodic_setup`).
 PERIODIC_PROFILES = {
@@ -115,27 +104,6 @@ def periodic_setup(set_name: str = "simple", *, n_demos: int = 200, n_steps: int
     val_tests = periodic.periodic_tests(val, n_tests, rng=np.random.default_rng(data_seed + 1),
                                         max_obs=max_obs)
     return PeriodicSetup(set_name, train, test, tests, fit_part, val, val_tests)
-
-
-def make_periodic_model(kind: str, size: str = "thesis", n_steps: int = 1200, *, d_y: int = 1,
-                        d_gamma: int = 1, freq_scale: float = 0.2, nll_beta: float = 0.0):
-    """PEMP (positional encoding of the step index) or CNMP (linear time), both with g.
-
-    The defaults are Section 5.3.1's (one output, the frequency context, the author's 0.2
-    scale, the plain NLL); Chapters 5b and 5c change ``d_y``, ``d_gamma``, ``freq_scale`` and
-    ``nll_beta`` (:func:`lfdbook.models.cnp.beta_nll`).
-    """
-    if size not in MODEL_SIZES:
-        raise ValueError(f"size must be one of {sorted(MODEL_SIZES)}, got {size!r}")
-    enc, latent, dec = MODEL_SIZES[size]
-    sizes = dict(d_y=check_positive_int("d_y", d_y), d_gamma=d_gamma, encoder_widths=enc,
-                 latent_dim=latent, decoder_widths=dec, nll_beta=nll_beta)
-    if kind == "PEMP":
-        return PEMP(**sizes, pe_dim=PERIODIC_PE_DIM,
-                    pe_scale=step_index_scale(n_steps, freq_scale))
-    if kind == "CNMP":
-        return CNMP(**sizes)
-    raise ValueError(f"kind must be 'PEMP' or 'CNMP', got {kind!r}")
 
 
 def network_predictor(model):
@@ -212,7 +180,7 @@ def train_periodic(kind: str, setup: PeriodicSetup, *, n_iters: int, seed: int =
         examples.append(network_predictor(model)(setup.test.t[obs], setup.test.Y[i][obs],
                                                  setup.test.t, setup.test.context[i]))
     return {"kind": kind, "set": setup.name, "size": size, "seed": seed, "n_iters": n_iters,
-            "n_params": sum(p.numel() for p in model.parameters()), "wall_s": wall,
+            "n_params": n_params(model), "wall_s": wall,
             "unobserved": scores.unobserved, "full": scores.full, "history": history,
             "curve": curve, "examples": examples, "model": model}
 
@@ -330,32 +298,6 @@ def promp_baseline(setup: PeriodicSetup, counts=DEFAULT_COUNTS) -> dict:
 
 def _runs_of(runs, kind, set_name, size="thesis"):
     return [r for r in runs if r["kind"] == kind and r["set"] == set_name and r["size"] == size]
-
-
-def compare_methods(a, b) -> dict:
-    """Is method ``a`` better (lower MSE) than ``b``?  Two tests, both one-sided.
-
-    ``a`` and ``b`` are lists of per-seed arrays of per-test MSE on the same tests (a ProMP
-    has one "seed").  Welch's t-test compares the per-seed means (few samples, so weak);
-    the Wilcoxon signed-rank test pairs the tests, each averaged over seeds (strong, but it
-    treats the 1000 tests as the sample).
-    """
-    from scipy import stats
-
-    a = [np.asarray(x, float) for x in a]
-    b = [np.asarray(x, float) for x in b]
-    ma, mb = np.array([x.mean() for x in a]), np.array([x.mean() for x in b])
-    out = {"mean_a": float(ma.mean()), "mean_b": float(mb.mean()),
-           "ratio": float(ma.mean() / mb.mean())}
-    if len(ma) > 1 and len(mb) > 1:
-        out["welch_p"] = float(stats.ttest_ind(ma, mb, equal_var=False,
-                                               alternative="less").pvalue)
-    else:
-        out["welch_p"] = None
-    pa, pb = np.mean(a, axis=0), np.mean(b, axis=0)
-    out["wilcoxon_p"] = float(stats.wilcoxon(pa, pb, alternative="less").pvalue)
-    out["tests_won"] = float(np.mean(pa < pb))
-    return out
 
 
 def table_5_1(runs, promps: dict) -> dict:

@@ -25,8 +25,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lfdbook.chapters.pemp_from_scratch import make_periodic_model
+from lfdbook.chapters.common import make_periodic_model
 from lfdbook.data.demonstrations import Demonstrations, Normaliser
+from lfdbook.models.sizing import n_params
 from lfdbook.seeding import check_seed, seed_everything
 from lfdbook.sim import ur10
 from lfdbook.training import cosine_schedule, fit
@@ -164,7 +165,7 @@ def train_ur10(kind: str, data: UR10Dataset, *, n_iters: int, size: str = "mediu
     model.eval()
     return {"kind": kind, "model": model, "history": history,
             "wall_s": time.perf_counter() - start,
-            "n_params": sum(p.numel() for p in model.parameters())}
+            "n_params": n_params(model)}
 
 
 def heldout_predictions(model, data: UR10Dataset, obs_steps=(0,)) -> np.ndarray:

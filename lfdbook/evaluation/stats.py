@@ -19,8 +19,9 @@ from scipy import stats
 
 from lfdbook.validation import as_array, check_layout, check_positive_int, numeric_array
 
-__all__ = ["McNemarTest", "PairedTest", "TwoProportionZTest", "WelchTTest", "mcnemar_exact",
-           "paired_wilcoxon", "two_proportion_z_test", "welch_t_test", "wilson_interval"]
+__all__ = ["McNemarTest", "PairedTest", "TwoProportionZTest", "WelchTTest", "compare_methods",
+           "mcnemar_exact", "paired_wilcoxon", "two_proportion_z_test", "welch_t_test",
+           "wilson_interval"]
 
 
 @dataclass(frozen=True)
@@ -315,3 +316,27 @@ def wilson_interval(k, n, confidence: float = 0.95) -> tuple[float, float]:
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
     return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def compare_methods(a, b) -> dict:
+    """Is method ``a`` better (lower MSE) than ``b``?  Two tests, both one-sided.
+
+    ``a`` and ``b`` are lists of per-seed arrays of per-test MSE on the same tests (a ProMP
+    has one "seed").  Welch's t-test compares the per-seed means (few samples, so weak);
+    the Wilcoxon signed-rank test pairs the tests, each averaged over seeds (strong, but it
+    treats the 1000 tests as the sample).
+    """
+    a = [np.asarray(x, float) for x in a]
+    b = [np.asarray(x, float) for x in b]
+    ma, mb = np.array([x.mean() for x in a]), np.array([x.mean() for x in b])
+    out = {"mean_a": float(ma.mean()), "mean_b": float(mb.mean()),
+           "ratio": float(ma.mean() / mb.mean())}
+    if len(ma) > 1 and len(mb) > 1:
+        out["welch_p"] = float(stats.ttest_ind(ma, mb, equal_var=False,
+                                               alternative="less").pvalue)
+    else:
+        out["welch_p"] = None
+    pa, pb = np.mean(a, axis=0), np.mean(b, axis=0)
+    out["wilcoxon_p"] = float(stats.wilcoxon(pa, pb, alternative="less").pvalue)
+    out["tests_won"] = float(np.mean(pa < pb))
+    return out
