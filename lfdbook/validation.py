@@ -115,7 +115,8 @@ def as_tensor(name: str, x, *, ndim: int | tuple[int, ...], last_dim: int | None
 
 def check_unit_interval(name: str, t):
     """Times and phases live in [0, 1]; anything else is a unit mistake (seconds, steps)."""
-    if t.numel() and (t.min() < 0 or t.max() > 1):
+    n = t.numel() if hasattr(t, "numel") else np.size(t)  # a tensor or a numpy array
+    if n and (t.min() < 0 or t.max() > 1):
         raise ValueError(
             f"{name} must lie in [0, 1] (normalised time), got values in "
             f"[{float(t.min()):.4g}, {float(t.max()):.4g}]"

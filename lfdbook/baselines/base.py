@@ -8,17 +8,15 @@ component count) and keeps the one with the smallest validation score.
 
 from __future__ import annotations
 
-import numbers
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import numpy as np
 
 from lfdbook.data.demonstrations import Demonstrations
-from lfdbook.validation import as_array, check_positive_float
+from lfdbook.validation import as_array, check_positive_float, check_unit_interval
 
-__all__ = ["SizeSweep", "ViaPointModel", "check_demos", "check_seed", "check_times",
-           "sweep_sizes"]
+__all__ = ["SizeSweep", "ViaPointModel", "check_demos", "sweep_sizes"]
 
 
 def check_demos(demos) -> Demonstrations:
@@ -26,23 +24,6 @@ def check_demos(demos) -> Demonstrations:
     if not isinstance(demos, Demonstrations):
         raise TypeError(f"demos must be a Demonstrations, got {type(demos).__name__}")
     return demos
-
-
-def check_seed(name: str, value) -> int:
-    """A non-negative integer seed."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise TypeError(f"{name} must be an integer, got {value!r}")
-    if value < 0:
-        raise ValueError(f"{name} must be >= 0, got {value}")
-    return int(value)
-
-
-def check_times(name: str, t: np.ndarray) -> np.ndarray:
-    """``t`` itself if every value lies in [0, 1] (normalised time)."""
-    if t.size and (t.min() < 0 or t.max() > 1):
-        raise ValueError(f"{name} must lie in [0, 1] (normalised time), got values in "
-                         f"[{t.min():.4g}, {t.max():.4g}]")
-    return t
 
 
 class ViaPointModel:
@@ -55,7 +36,7 @@ class ViaPointModel:
             raise RuntimeError(f"call {type(self).__name__}.fit(demos) before predicting")
 
     def _check_obs(self, obs_t, obs_y) -> tuple[np.ndarray, np.ndarray]:
-        obs_t = check_times("obs_t", as_array("obs_t", obs_t, ndim=1, allow_empty=True))
+        obs_t = check_unit_interval("obs_t", as_array("obs_t", obs_t, ndim=1, allow_empty=True))
         y = as_array("obs_y", obs_y, ndim=(1, 2), allow_empty=True)
         if y.ndim == 1 and self.d_y_ == 1:
             y = y[:, None]
@@ -65,7 +46,7 @@ class ViaPointModel:
         return obs_t, y
 
     def _check_query(self, query_t) -> np.ndarray:
-        return check_times("query_t", as_array("query_t", query_t, ndim=1))
+        return check_unit_interval("query_t", as_array("query_t", query_t, ndim=1))
 
 
 class SizeSweep(NamedTuple):

@@ -64,7 +64,6 @@ from lfdbook.baselines.base import (
     SizeSweep,
     ViaPointModel,
     check_demos,
-    check_seed,
     sweep_sizes,
 )
 from lfdbook.baselines.promp import validation_score
@@ -197,7 +196,7 @@ class TrajectoryGMM(ViaPointModel):
         self.explained_variance = _check_fraction("explained_variance", explained_variance)
         self.max_latent_dims = (None if max_latent_dims is None
                                 else check_positive_int("max_latent_dims", max_latent_dims))
-        self.random_state = check_seed("random_state", random_state)
+        self.random_state = check_positive_int("random_state", random_state, minimum=0)
         self.init_params = _check_init(init_params)
         self.reg_covar = check_positive_float("reg_covar", reg_covar, allow_zero=True)
         self.min_noise_var = check_positive_float("min_noise_var", min_noise_var)
@@ -302,7 +301,7 @@ class TimeGMR(ViaPointModel):
     def __init__(self, n_components: int = 8, *, random_state: int = 0,
                  init_params: str = "kmeans++", reg_covar: float = 1e-6):
         self.n_components = check_positive_int("n_components", n_components)
-        self.random_state = check_seed("random_state", random_state)
+        self.random_state = check_positive_int("random_state", random_state, minimum=0)
         self.init_params = _check_init(init_params)
         self.reg_covar = check_positive_float("reg_covar", reg_covar, allow_zero=True)
 

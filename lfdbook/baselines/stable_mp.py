@@ -113,7 +113,12 @@ from torch import nn
 
 from lfdbook.data.demonstrations import Demonstrations
 from lfdbook.seeding import check_seed
-from lfdbook.validation import as_array, check_positive_float, check_positive_int
+from lfdbook.validation import (
+    as_array,
+    check_positive_float,
+    check_positive_int,
+    check_unit_interval,
+)
 
 __all__ = ["StableMP"]
 
@@ -466,13 +471,6 @@ class StableMP:
         w = np.where(gap > 0, w, 1.0)[:, :, None]
         return yp[rows, j - 1] * (1 - w) + yp[rows, j] * w
 
-    def _check_times(self, name: str, t) -> np.ndarray:
-        t = as_array(name, t, ndim=1)
-        if t.min() < 0 or t.max() > 1:
-            raise ValueError(f"{name} must lie in [0, 1] (normalised time), got values in "
-                             f"[{t.min():.4g}, {t.max():.4g}]")
-        return t
-
     def candidate_paths(self, obs_t, obs_y) -> tuple[np.ndarray, np.ndarray]:
         """Rollouts of every skill for the conditioning points (module docstring, 7).
 
@@ -484,7 +482,7 @@ class StableMP:
             ``(K,)`` summed squared distance of each path to the conditioning points.
         """
         self._check_fitted()
-        obs_t = self._check_times("obs_t", obs_t)
+        obs_t = check_unit_interval("obs_t", as_array("obs_t", obs_t, ndim=1))
         obs_y = as_array("obs_y", obs_y, ndim=2, last_dim=self.d_y_)
         if len(obs_y) != len(obs_t):
             raise ValueError(f"obs_y must have one row per time of obs_t ({len(obs_t)}), got "
@@ -528,7 +526,7 @@ class StableMP:
             ``(Q, d_y)``.
         """
         self._check_fitted()
-        query_t = self._check_times("query_t", query_t)
+        query_t = check_unit_interval("query_t", as_array("query_t", query_t, ndim=1))
         if skill is not None and np.ndim(skill) != 0:
             raise TypeError(f"skill must be one integer label, got {skill!r}")
         paths, cost = self.candidate_paths(obs_t, obs_y)
