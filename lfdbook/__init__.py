@@ -1,36 +1,35 @@
-"""lfdbook: the helper package of the book *Learning navigation and manipulation primitives
-from demonstration*.
+"""lfdbook: the package behind the book *Learning navigation and manipulation primitives from
+demonstration*.
 
 The notebooks under ``notebooks/`` import this package; it never imports them.  Importing it is
-cheap (no torch, no MuJoCo): each concept lives in its own module and is imported where used.
+cheap (no torch, no MuJoCo, no Gymnasium): each layer is a subpackage, imported where used.
 
-Modules
--------
-profiles
-    The ``smoke`` / ``quick`` / ``full`` run profiles and per-profile settings.
-seeding
-    One call that seeds Python, NumPy and (when installed) PyTorch.
-headless
-    The environment variables that let everything render without a screen.
-meshcat_scene
-    A serverless exporter: a MuJoCo model and a recorded ``qpos`` trajectory become a
-    self-contained animated HTML page.
-arm
-    A small planar arm in MuJoCo used by the tour.
-toy_data, synthetic
-    Seeded demonstration generators (the tour and Chapter 2; the thesis' synthetic sets).
-checks
-    Input validation shared by the models and the data container.
-cnp, cnep, pemp
-    The neural movement primitives: CNMP/CNP and FFNN, CNEP, PEMP (Chapter 2).
-demos, training
-    The demonstrations container; the sampler, ``fit``, checkpoints and resume.
-pid, protocols, experiments
-    The PID via-point controller, the evaluation protocols, reproduced experiments.
-results, targets, report
-    The results schema, the thesis' target numbers and the reproduction report.
-harness
-    Notebook discovery, checks and headless execution (used by ``make`` and the tests).
+Layers, from the bottom up (a module imports only from its own layer or the ones below; the rule
+is checked by ``tests/test_layers.py`` with import-linter):
+
+plumbing
+    :mod:`~lfdbook.validation` (argument checks), :mod:`~lfdbook.paths`,
+    :mod:`~lfdbook.seeding`, :mod:`~lfdbook.profiles` (``smoke`` / ``quick`` / ``full``),
+    :mod:`~lfdbook.headless`, :mod:`~lfdbook.sources` (which code made a product),
+    :mod:`~lfdbook.cache` (the one train-or-load cache), :mod:`~lfdbook.runner` (the one job
+    runner), :mod:`~lfdbook.results` (the results schema).
+:mod:`lfdbook.data`
+    The demonstrations container and the chapters' data sets.
+:mod:`lfdbook.models`
+    The conditional core and the primitives built on it: CNMP, CNEP, PEMP, their phases.
+:mod:`lfdbook.training`
+    The context/target sampler, ``fit``, checkpoints, resume and cached models.
+:mod:`lfdbook.evaluation`
+    Via-point and periodic protocols, Chapter 4's saved tests, significance tests.
+:mod:`lfdbook.baselines`, :mod:`lfdbook.control`, :mod:`lfdbook.sim`
+    The classical movement primitives; the PID via-point controller; the simulated robots.
+:mod:`lfdbook.nav`
+    Social navigation: the world, the Social Force Model, metrics, planners, the learned
+    controllers, failure prediction and the pipeline.
+:mod:`lfdbook.chapters`
+    One module per notebook: its experiments, tables and figures.
+:mod:`lfdbook.book`
+    The notebook harness, the thesis' targets, the reproduction report, the API reference.
 """
 
 from lfdbook import headless as _headless
