@@ -14,7 +14,8 @@ import numbers
 
 import numpy as np
 
-__all__ = ["as_array", "as_tensor", "check_layout", "check_positive_float", "check_positive_int",
+__all__ = ["as_array", "as_tensor", "check_bool", "check_choice", "check_generator",
+           "check_instance", "check_layout", "check_positive_float", "check_positive_int",
            "check_unit_interval", "check_widths", "numeric_array"]
 
 
@@ -128,3 +129,73 @@ def check_widths(name: str, widths) -> tuple[int, ...]:
     if isinstance(widths, int | str) or not hasattr(widths, "__iter__"):
         raise TypeError(f"{name} must be a sequence of layer widths, got {widths!r}")
     return tuple(check_positive_int(f"{name}[{i}]", w) for i, w in enumerate(widths))
+
+
+def check_choice(name: str, value, choices):
+    """``value`` if it is one of ``choices``, else a ValueError naming ``name``.
+
+    Parameters
+    ----------
+    name : str
+        The argument's name, for the message.
+    value : object
+        The value to check.
+    choices : sequence
+        The allowed values; the message shows ``choices`` as given (pass ``list(mapping)`` or
+        ``sorted(mapping)`` for the keys of a dict).
+
+    Returns
+    -------
+    object
+        ``value``, unchanged.
+
+    Raises
+    ------
+    ValueError
+        ``"<name> must be one of <choices>, got <value!r>"``.
+    """
+    if value not in choices:
+        raise ValueError(f"{name} must be one of {choices}, got {value!r}")
+    return value
+
+
+def check_instance(name: str, value, types, description: str):
+    """``value`` if it is an instance of ``types``, else a TypeError naming ``name``.
+
+    Parameters
+    ----------
+    name : str
+        The argument's name, for the message.
+    value : object
+        The value to check.
+    types : type or tuple of type
+        What ``value`` must be an instance of.
+    description : str
+        The expected kind of thing, with its article (``"an SFMParams"``).
+
+    Returns
+    -------
+    object
+        ``value``, unchanged.
+
+    Raises
+    ------
+    TypeError
+        ``"<name> must be <description>, got <type name>"``.
+    """
+    if not isinstance(value, types):
+        raise TypeError(f"{name} must be {description}, got {type(value).__name__}")
+    return value
+
+
+def check_generator(name: str, rng) -> np.random.Generator:
+    """``rng`` if it is a :class:`numpy.random.Generator`, else a TypeError naming ``name``."""
+    return check_instance(name, rng, np.random.Generator, "a numpy.random.Generator")
+
+
+def check_bool(name: str, value) -> bool:
+    """``value`` as a Python bool if it is one (or a numpy bool), else a TypeError naming
+    ``name`` (integers such as 0 and 1 are refused)."""
+    if not isinstance(value, bool | np.bool_):
+        raise TypeError(f"{name} must be True or False, got {value!r}")
+    return bool(value)

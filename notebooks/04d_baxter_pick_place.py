@@ -478,37 +478,6 @@ print(f"rate limit {1000 * pp.MAX_STEP_POS:.0f} mm and {np.degrees(pp.MAX_STEP_R
       "per step; check: above the demonstrations' largest step:",
       pp.MAX_STEP_POS > demo_step and np.degrees(pp.MAX_STEP_ROT) > demo_rot)
 
-
-def closing_error(ep, grasp):
-    """mm from the grip site, when the gripper first closes, to the true grasp point and to the
-    nominal one, and the error a blind controller closing at the nominal point would have."""
-    true = pp.grasp_point(pp.glass_start(ep.info["glass_xy"]), grasp)
-    nominal = pp.grasp_point(pp.glass_start(), grasp)
-    blind = 1000 * np.linalg.norm(nominal[:3] - true[:3])
-    k = ep.info["close_step"]
-    if k is None:
-        return np.nan, np.nan, blind
-    return (1000 * np.linalg.norm(ep.pose[k, :3] - true[:3]),
-            1000 * np.linalg.norm(ep.pose[k, :3] - nominal[:3]), blind)
-
-
-def failure(ep):
-    """Why a run failed, in a few words (``"success"`` when it did not)."""
-    if ep.success:
-        return "success"
-    if ep.grasp is None:
-        return "no grasp"
-    if not ep.info["collision_free"]:
-        w = max(ep.info["penetration_worst"].values(), key=lambda v: v["depth"])
-        who = "glass" if w["pair"][0].startswith("glass") else "arm"
-        other = next((n for n in ("occupier", "hook") if w["pair"][1].startswith(n)),
-                     w["pair"][1])
-        return f"{who} into {other}"
-    if ep.final_place != ep.target:
-        return "not on the target"
-    return "other"
-
-
 run_rng = np.random.default_rng(SEED + 1000)
 single = {k: [] for k in range(4)}
 for seed, net in nets.items():
@@ -517,11 +486,11 @@ for seed, net in nets.items():
             ep = pp.run_online(net, feats, [(0, k)], pp.random_glass_xy(run_rng),
                                n_steps=CFG["n_steps"])
             single[k].append(ep)
-            err_true, err_nom, _ = closing_error(ep, pp.SCENARIOS[k].grasp)
+            err_true, err_nom, _ = pp.closing_error(ep, pp.SCENARIOS[k].grasp)
             print(f"seed {seed}, scenario {k}: closed {err_true:.0f} mm from the grasp point "
                   f"({err_nom:.0f} mm from the nominal one), grasped at the {ep.grasp}, ended "
                   f"on {ep.final_place} (target {ep.target}), penetration "
-                  f"{ep.info['penetration_mm']:.1f} mm -> {failure(ep)}; experts "
+                  f"{ep.info['penetration_mm']:.1f} mm -> {pp.failure_cause(ep)}; experts "
                   f"{pp.expert_segments(ep.experts)}")
 single_rate = {k: float(np.mean([ep.success for ep in v])) for k, v in single.items()}
 print("success per scenario:", {k: f"{sum(ep.success for ep in v)}/{len(v)}"
@@ -529,9 +498,9 @@ print("success per scenario:", {k: f"{sum(ep.success for ep in v)}/{len(v)}"
 causes = {}
 for v in single.values():
     for ep in v:
-        causes[failure(ep)] = causes.get(failure(ep), 0) + 1
+        causes[pp.failure_cause(ep)] = causes.get(pp.failure_cause(ep), 0) + 1
 print("outcomes of all single runs:", dict(sorted(causes.items(), key=lambda kv: -kv[1])))
-close_err = np.array([closing_error(ep, pp.SCENARIOS[k].grasp) for k, v in single.items()
+close_err = np.array([pp.closing_error(ep, pp.SCENARIOS[k].grasp) for k, v in single.items()
                       for ep in v])
 closed = close_err[np.isfinite(close_err[:, 0])]
 if len(closed):
@@ -550,24 +519,9 @@ if len(closed):
     print("check: the controller closes nearer the nominal grasp point than the true one "
           "(medians):", bool(np.median(closed[:, 1]) < np.median(closed[:, 0])))
 
-
-def release_tilt(ep):
-    """Degrees between the held glass's axis and its target place's, at the last step before
-    the gripper opens again after closing (None when it never closed and opened)."""
-    shut = np.flatnonzero(ep.gripper < 0.5)
-    if not len(shut):
-        return None
-    opened = np.flatnonzero(ep.gripper[shut[0]:] >= 0.5)
-    if not len(opened):
-        return None
-    g = ep.glass[shut[0] + opened[0] - 1]
-    cos = pp.glass_axis(g) @ pp.glass_axis(pp.place_pose(ep.target))
-    return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
-
-
 for k in (1, 3):  # the two puts: the glass goes on the rack top upside down
-    tl = [x for x in map(release_tilt, (ep for ep in single[k] if ep.grasp)) if x is not None]
-    demo_tl = [release_tilt(ep) for ep in eps if ep.scenario == k]
+    tl = [x for x in map(pp.release_tilt, (ep for ep in single[k] if ep.grasp)) if x is not None]
+    demo_tl = [pp.release_tilt(ep) for ep in eps if ep.scenario == k]
     print(f"scenario {k} ({pp.SCENARIOS[k].place}): tilt of the held glass against its place "
           f"when the gripper opens: median {np.median(tl) if tl else np.nan:.1f} deg, largest "
           f"{np.max(tl) if tl else np.nan:.1f} deg over {len(tl)} runs; demonstrations: "
@@ -591,21 +545,6 @@ for k in (1, 3):  # the two puts: the glass goes on the rack top upside down
 net0 = nets[CFG["seeds"][0]]
 corner = np.asarray(pp.GLASS_XY) + 0.9 * pp.GLASS_JITTER
 
-
-def one_step(net, sm, t0, t1, first):
-    """The prediction for t1 from one observation ``sm`` at t0; ``first``: the features of the
-    run's first frame (for gamma)."""
-    y = torch.tensor(net.normaliser.transform(sm), dtype=torch.float32).reshape(1, 1, -1)
-    ctx = net.context(first)
-    g = None if ctx is None else torch.tensor(ctx, dtype=torch.float32).reshape(1, 1, -1)
-    with torch.no_grad():
-        mean, _, gate = net.model(torch.full((1, 1, 1), float(t0)), y,
-                                  torch.ones(1, 1, dtype=torch.bool),
-                                  torch.full((1, 1, 1), float(t1)), g, g)
-    e = int(gate.argmax(dim=1)[0])
-    return net.normaliser.inverse(mean[0, e, 0].numpy().astype(float))
-
-
 follow = []
 nf = net0.n_features
 for k in (0, 1):
@@ -619,10 +558,10 @@ for k in (0, 1):
     for j in (kc - 8, kc - 4, kc - 1):
         swapped = f_c[j].copy()
         swapped[:n_glass] = f_n[j, :n_glass]
-        a = one_step(net0, pp.sm_vector(f_c[j], ep_c.pose[j], ep_c.gripper[j]), ep_c.t[j],
-                     ep_c.t[j + 1], f_c[0])
-        b = one_step(net0, pp.sm_vector(swapped, ep_c.pose[j], ep_c.gripper[j]), ep_c.t[j],
-                     ep_c.t[j + 1], first_swapped)
+        a = pp.one_step_prediction(net0, pp.sm_vector(f_c[j], ep_c.pose[j], ep_c.gripper[j]),
+                                   ep_c.t[j], ep_c.t[j + 1], f_c[0])
+        b = pp.one_step_prediction(net0, pp.sm_vector(swapped, ep_c.pose[j], ep_c.gripper[j]),
+                                   ep_c.t[j], ep_c.t[j + 1], first_swapped)
         follow.append([1000 * np.linalg.norm(a[nf:nf + 3] - ep_c.pose[j + 1, :3]),
                        1000 * np.linalg.norm(a[nf:nf + 3] - b[nf:nf + 3]),
                        1000 * np.linalg.norm(ep_c.pose[j + 1, :3] - ep_n.pose[j + 1, :3])])
@@ -744,14 +683,12 @@ for seed, net in nets.items():
         print(f"seed {seed} run {i}: scenarios {[c for _, c in sched]} changed at steps "
               f"{[k for k, _ in sched[1:]]}; experts {pp.expert_segments(ep.experts)}; "
               f"latency {lat} steps; grasp {ep.grasp}, ended on {ep.final_place} "
-              f"(target {ep.target}) -> {failure(ep)}")
+              f"(target {ep.target}) -> {pp.failure_cause(ep)}")
 dt = pp.DURATION / (CFG["n_steps"] - 1)
 switched = [lat for r in switch_runs for lat in r["latency"]]
 ok_switch = [lat is not None for lat in switched]
-switch_success = float(np.mean([r["episode"].success and all(x is not None for x in r["latency"])
-                                for r in switch_runs]))
-n_switch_ok = sum(r["episode"].success and all(x is not None for x in r["latency"])
-                  for r in switch_runs)
+switch_success = float(np.mean([pp.switched_and_placed(r) for r in switch_runs]))
+n_switch_ok = sum(pp.switched_and_placed(r) for r in switch_runs)
 lat_steps = np.array([lat for lat in switched if lat is not None], float)
 print(f"\n{len(switch_runs)} switching runs: success (switched to the right expert at both "
       f"changes and placed the glass) {n_switch_ok}/{len(switch_runs)} = {switch_success:.0%}; "
@@ -850,43 +787,16 @@ if PROFILE != "smoke":  # what the restarts and the camera must give at the real
 
 # %%
 if PROFILE == "full":
-    from pathlib import Path
+    from lfdbook.paths import RESULTS_DIR
+    from lfdbook.results import ExperimentResult
 
-    import lfdbook
-    from lfdbook.results import ExperimentResult, ResultRow
-
-    out = Path(lfdbook.__file__).resolve().parent.parent / "results"
-    rows = []
-    per_seed_switch = [float(np.mean([r["episode"].success and None not in r["latency"]
-                                      for r in switch_runs if r["seed"] == sd])) for sd in nets]
-    rows.append(ResultRow.over_seeds("CNEP-4", "switching_runs", "success_rate",
-                                     per_seed_switch))
-    if len(lat_steps):  # upper bound (latency + 1) * dt; no row when nothing switched
-        rows.append(ResultRow("CNEP-4", "switching_runs", "switch_latency_s",
-                              float((lat_steps.mean() + 1) * dt), float(lat_steps.std() * dt),
-                              len(lat_steps)))
-    rows.append(ResultRow("CNEP-4", "switching_runs", "switched_fraction",
-                          float(np.mean(ok_switch)), 0.0, len(ok_switch)))
-    n1 = CFG["n_single"]  # single[k] holds n1 runs per seed, seed after seed
-    for k in range(len(pp.SCENARIOS)):
-        rows.append(ResultRow.over_seeds(
-            "CNEP-4", f"scenario_{k}", "success_rate",
-            [float(np.mean([ep.success for ep in single[k][i * n1:(i + 1) * n1]]))
-             for i in range(len(nets))]))
-    if len(closed):
-        rows.append(ResultRow("CNEP-4", "single_runs", "closing_error_mm",
-                              float(np.median(closed[:, 0])), float(closed[:, 0].std()),
-                              len(closed)))
-    rows.append(ResultRow("blind (nominal grasp point)", "single_runs", "closing_error_mm",
-                          float(np.median(close_err[:, 2])), float(close_err[:, 2].std()),
-                          len(close_err)))
-    rows.append(ResultRow.over_seeds("CNEP-4", "expert_map", "one_to_one",
-                                     [float(maps[sd]["one_to_one"]) for sd in nets]))
-    rows.append(ResultRow("CNEP-4", "pick_and_place", "claim", float(claim), 0.0, 1))
+    rows = pp.result_rows(single, switch_runs, close_err,
+                          [maps[sd]["one_to_one"] for sd in nets], list(nets), dt=dt,
+                          claim=claim)
     wall = time.perf_counter() - notebook_start
     path = ExperimentResult("baxter_pick_place", PROFILE, list(nets), rows, wall,
                             "make reproduce (notebooks/04d_baxter_pick_place.py, "
-                            "PROFILE=full)").save(out)
+                            "PROFILE=full)").save(RESULTS_DIR)
     print("wrote", path.name)
 print(f"wall time {time.perf_counter() - notebook_start:.1f} s")
 

@@ -382,3 +382,136 @@ def test_committed_full_results_match_the_chapter():
     assert one_to_one == 1.0
     rule = min(scen) >= 0.8 and switch >= 0.8 and one_to_one == 1.0
     assert rows["CNEP-4", "pick_and_place", "claim"]["mean"] == float(rule)
+
+
+# ----------------------------------------------------------------------------- run analysis
+def _record(n=6, gripper=None, glass=None, pose=None, success=False, grasp="rim",
+            target="Hang #1", final_place=None, info=None):
+    """A tiny hand-built run record (no simulation)."""
+    return pp.Episode(0, np.linspace(0, 1, n), np.zeros((n, 7)),
+                      np.zeros((n, 7)) if pose is None else pose,
+                      np.ones(n) if gripper is None else np.asarray(gripper, float),
+                      np.zeros((n, 7)) if glass is None else glass, [()] * n, target, grasp,
+                      final_place, success, info={} if info is None else info)
+
+
+def test_closing_error_measures_against_the_true_and_the_nominal_grasp_point():
+    xy = np.asarray(pp.GLASS_XY) + [0.03, -0.04]
+    true = pp.grasp_point(pp.glass_start(xy), "rim")
+    nominal = pp.grasp_point(pp.glass_start(), "rim")
+    pose = np.tile(true, (6, 1))
+    pose[3, :3] += [0.0, 0.0, 0.002]  # closes 2 mm above the true grasp point
+    ep = _record(pose=pose, info={"glass_xy": xy.tolist(), "close_step": 3})
+    to_true, to_nominal, blind = pp.closing_error(ep, "rim")
+    assert np.isclose(to_true, 2.0)
+    assert np.isclose(blind, 50.0)  # the 3-4-5 offset of the glass, in mm
+    assert np.isclose(to_nominal, 1000 * np.linalg.norm(pose[3, :3] - nominal[:3]))
+    never = _record(info={"glass_xy": xy.tolist(), "close_step": None})
+    a, b, c = pp.closing_error(never, "rim")
+    assert np.isnan(a) and np.isnan(b) and np.isclose(c, 50.0)
+    with pytest.raises(TypeError, match="ep must be an Episode"):
+        pp.closing_error({"info": {}}, "rim")
+    with pytest.raises(ValueError, match="not an online run"):
+        pp.closing_error(_record(), "rim")
+    with pytest.raises(ValueError, match="grasp"):
+        pp.closing_error(ep, "handle")
+
+
+def test_failure_cause_names_the_first_reason():
+    assert pp.failure_cause(_record(success=True)) == "success"
+    assert pp.failure_cause(_record(grasp=None)) == "no grasp"
+    worst = {"arm": {"depth": 0.001, "step": 2, "pair": ("r_gripper", "hook1")},
+             "glass": {"depth": 0.02, "step": 4, "pair": ("glass_bowl", "occupier1_foot")}}
+    hit = _record(info={"collision_free": False, "penetration_worst": worst})
+    assert pp.failure_cause(hit) == "glass into occupier"
+    worst["arm"]["depth"] = 0.05
+    assert pp.failure_cause(hit) == "arm into hook"
+    worst["arm"]["pair"] = ("r_gripper", "rack")
+    assert pp.failure_cause(hit) == "arm into rack"
+    clean = {"collision_free": True}
+    assert pp.failure_cause(_record(final_place="Put #1", info=clean)) == "not on the target"
+    assert pp.failure_cause(_record(final_place="Hang #1", info=clean)) == "other"
+    with pytest.raises(TypeError, match="ep"):
+        pp.failure_cause(None)
+    with pytest.raises(ValueError, match="penetration_worst"):
+        pp.failure_cause(_record(info={"collision_free": False}))
+
+
+def test_release_tilt_reads_the_glass_just_before_the_gripper_opens():
+    place = pp.place_pose("Put #1")  # upside down
+    glass = np.tile(pp.glass_start(), (6, 1))
+    tilted = pp.pose_mul(place, np.r_[0.0, 0.0, 0.0, pp.axis_angle_quat([1, 0, 0],
+                                                                        np.deg2rad(12.0))])
+    glass[3] = tilted  # the last held step
+    ep = _record(gripper=[1, 0, 0, 0, 1, 1], glass=glass, target="Put #1")
+    assert np.isclose(pp.release_tilt(ep), 12.0)
+    assert pp.release_tilt(_record(gripper=np.ones(6))) is None  # never closed
+    assert pp.release_tilt(_record(gripper=[1, 0, 0, 0, 0, 0])) is None  # never opened again
+    with pytest.raises(TypeError, match="ep"):
+        pp.release_tilt("run")
+
+
+class _TwoExperts:
+    """A stand-in model: expert e predicts ``obs + e``; the gate picks expert 1."""
+
+    def __call__(self, obs_t, obs_y, mask, q_t, obs_gamma=None, query_gamma=None):
+        import torch
+
+        mean = torch.stack([obs_y, obs_y + 1.0], dim=1)[:, :, :1]
+        self.seen = (float(obs_t), float(q_t))
+        return mean, None, torch.tensor([[0.2, 0.8]])
+
+
+class _Scale:
+    def transform(self, y):
+        return np.asarray(y, float) / 2.0
+
+    def inverse(self, z):
+        return np.asarray(z, float) * 2.0
+
+
+def test_one_step_prediction_takes_the_argmax_expert_in_original_units():
+    model = _TwoExperts()
+    net = pp.TrainedCNEP(model, _Scale(), 2, 0.0, 0, 0)
+    out = pp.one_step_prediction(net, [4.0, 6.0, 1.0], 0.25, 0.5, np.zeros(2))
+    assert np.allclose(out, [6.0, 8.0, 3.0])  # (y / 2 + 1) * 2
+    assert np.allclose(model.seen, (0.25, 0.5))
+    with pytest.raises(TypeError, match="net must be a TrainedCNEP"):
+        pp.one_step_prediction(model, [4.0], 0.0, 0.1, np.zeros(2))
+
+
+def test_switched_and_placed_and_the_result_rows():
+    ok, bad = _record(success=True), _record(success=False)
+    runs = [{"seed": 0, "episode": ok, "latency": [2, 3]},
+            {"seed": 0, "episode": ok, "latency": [None, 1]},
+            {"seed": 1, "episode": bad, "latency": [1, 1]},
+            {"seed": 1, "episode": ok, "latency": [4, 0]}]
+    assert [pp.switched_and_placed(r) for r in runs] == [True, False, False, True]
+    with pytest.raises(TypeError, match="run"):
+        pp.switched_and_placed([ok, [1]])
+    with pytest.raises(ValueError, match="latency"):
+        pp.switched_and_placed({"episode": ok})
+    single = {k: [ok, bad, ok, ok] for k in range(4)}  # two runs per seed, seeds 0 and 1
+    close_err = np.array([[2.0, 30.0, 31.0], [np.nan, np.nan, 20.0], [4.0, 10.0, 12.0]])
+    rows = pp.result_rows(single, runs, close_err, [True, False], [0, 1], dt=0.1, claim=False)
+    by = {(r.method, r.dataset, r.metric): r for r in rows}
+    assert np.isclose(by["CNEP-4", "switching_runs", "success_rate"].mean, 0.5)
+    lat = np.array([2, 3, 1, 1, 1, 4, 0], float)
+    row = by["CNEP-4", "switching_runs", "switch_latency_s"]
+    assert np.isclose(row.mean, (lat.mean() + 1) * 0.1) and row.n == 7
+    assert np.isclose(by["CNEP-4", "switching_runs", "switched_fraction"].mean, 7 / 8)
+    assert np.isclose(by["CNEP-4", "scenario_0", "success_rate"].mean, 0.75)
+    assert np.isclose(by["CNEP-4", "single_runs", "closing_error_mm"].mean, 3.0)
+    assert by["blind (nominal grasp point)", "single_runs", "closing_error_mm"].n == 3
+    assert np.isclose(by["CNEP-4", "expert_map", "one_to_one"].mean, 0.5)
+    assert by["CNEP-4", "pick_and_place", "claim"].mean == 0.0
+    never = [{"seed": 0, "episode": ok, "latency": [None]}]
+    names = [r.metric for r in pp.result_rows(single, never, close_err, [True], [0], dt=0.1,
+                                              claim=True)]
+    assert "switch_latency_s" not in names
+    with pytest.raises(ValueError, match="seeds"):
+        pp.result_rows(single, runs, close_err, [], [], dt=0.1, claim=False)
+    with pytest.raises(ValueError, match="close_err"):
+        pp.result_rows(single, runs, close_err[:, :2], [True], [0], dt=0.1, claim=False)
+    with pytest.raises(ValueError, match="block"):
+        pp.result_rows(single, runs, close_err, [True] * 3, [0, 1, 2], dt=0.1, claim=False)

@@ -50,6 +50,7 @@ import numpy as np
 from lfdbook import paths
 from lfdbook.sim import baxter
 from lfdbook.sim.baxter import QUAT_DOWN, TABLE_TOP
+from lfdbook.validation import check_instance
 
 # ----------------------------------------------------------------------------- geometry
 #: The glass (its body frame is the centre of the foot's underside, z along the stem).
@@ -1290,8 +1291,7 @@ def run_online(net: TrainedCNEP, features: PCAFeatures, schedule, glass_xy=None,
     import torch
 
     schedule = check_schedule(schedule, n_steps)
-    if not isinstance(net, TrainedCNEP):
-        raise TypeError(f"net must be a TrainedCNEP, got {type(net).__name__}")
+    check_instance("net", net, TrainedCNEP, "a TrainedCNEP")
     if not isinstance(features, PCAFeatures) or features.components is None:
         raise TypeError("features must be a fitted PCAFeatures")
     if features.n_components != net.n_features or (
@@ -1432,3 +1432,263 @@ def expert_segments(experts) -> list[tuple[int, int]]:
         else:
             out.append((e, 1))
     return out
+
+
+# ----------------------------------------------------------------------------- run analysis
+def closing_error(ep: Episode, grasp: str) -> tuple[float, float, float]:
+    """How far from the glass the gripper closed, in millimetres.
+
+    Parameters
+    ----------
+    ep : Episode
+        An online run (:func:`run_online`): its ``info`` holds ``"glass_xy"`` and
+        ``"close_step"`` (the first step with the gripper closed, ``None`` if it never closed).
+    grasp : {"rim", "stem"}
+        The grasp the run's scenario teaches.
+
+    Returns
+    -------
+    to_true, to_nominal, blind : float
+        The distance from the grip site at the closing step to the grasp point of the glass
+        where it stands and to that of a glass at the nominal spot (both NaN when the gripper
+        never closed), and the distance between the two grasp points (the error of a blind
+        controller that closes at the nominal one).
+
+    Raises
+    ------
+    TypeError
+        If ``ep`` is not an :class:`Episode`.
+    ValueError
+        If ``ep`` is not an online run or ``grasp`` is unknown.
+    """
+    check_instance("ep", ep, Episode, "an Episode")
+    if "glass_xy" not in ep.info or "close_step" not in ep.info:
+        raise ValueError("ep is not an online run (no glass_xy/close_step recorded)")
+    true = grasp_point(glass_start(ep.info["glass_xy"]), grasp)
+    nominal = grasp_point(glass_start(), grasp)
+    blind = 1000 * np.linalg.norm(nominal[:3] - true[:3])
+    k = ep.info["close_step"]
+    if k is None:
+        return np.nan, np.nan, blind
+    return (1000 * np.linalg.norm(ep.pose[k, :3] - true[:3]),
+            1000 * np.linalg.norm(ep.pose[k, :3] - nominal[:3]), blind)
+
+
+def failure_cause(ep: Episode) -> str:
+    """Why a run failed, in a few words.
+
+    Parameters
+    ----------
+    ep : Episode
+        A judged run (demonstration or online run).
+
+    Returns
+    -------
+    str
+        ``"success"``, ``"no grasp"``, ``"<glass|arm> into <occupier|hook|geom>"`` for the
+        deepest penetration beyond :data:`CONTACT_TOL`, ``"not on the target"`` or ``"other"``.
+
+    Raises
+    ------
+    TypeError
+        If ``ep`` is not an :class:`Episode`.
+    ValueError
+        If ``ep`` failed on a contact but carries no ``"penetration_worst"`` record.
+    """
+    check_instance("ep", ep, Episode, "an Episode")
+    if ep.success:
+        return "success"
+    if ep.grasp is None:
+        return "no grasp"
+    if not ep.info["collision_free"]:
+        if "penetration_worst" not in ep.info:
+            raise ValueError("ep has no penetration_worst record (see penetrations)")
+        w = max(ep.info["penetration_worst"].values(), key=lambda v: v["depth"])
+        who = "glass" if w["pair"][0].startswith("glass") else "arm"
+        other = next((n for n in ("occupier", "hook") if w["pair"][1].startswith(n)),
+                     w["pair"][1])
+        return f"{who} into {other}"
+    if ep.final_place != ep.target:
+        return "not on the target"
+    return "other"
+
+
+def release_tilt(ep: Episode) -> float | None:
+    """The tilt of the held glass against its target place when the gripper opens.
+
+    Parameters
+    ----------
+    ep : Episode
+        A run whose gripper closes (value below 0.5) and opens again.
+
+    Returns
+    -------
+    float or None
+        Degrees between the glass's axis at the last step before the gripper opens again and
+        the axis of the place :attr:`Episode.target`; ``None`` when the gripper never closed
+        and opened.
+
+    Raises
+    ------
+    TypeError
+        If ``ep`` is not an :class:`Episode`.
+    """
+    check_instance("ep", ep, Episode, "an Episode")
+    shut = np.flatnonzero(ep.gripper < 0.5)
+    if not len(shut):
+        return None
+    opened = np.flatnonzero(ep.gripper[shut[0]:] >= 0.5)
+    if not len(opened):
+        return None
+    g = ep.glass[shut[0] + opened[0] - 1]
+    cos = glass_axis(g) @ glass_axis(place_pose(ep.target))
+    return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
+
+
+def one_step_prediction(net: TrainedCNEP, sm, t0: float, t1: float, first) -> np.ndarray:
+    """The argmax expert's prediction of ``SM(t1)`` from one observation ``SM(t0) = sm``.
+
+    Parameters
+    ----------
+    net : TrainedCNEP
+        The trained network (:func:`train_cnep`).
+    sm : array_like, shape (D,)
+        The observation (:func:`sm_vector`), in the original units.
+    t0, t1 : float
+        The observation's time and the query time.
+    first : array_like, shape (F,)
+        The camera features of the run's first frame (for the task parameters, see
+        :meth:`TrainedCNEP.context`).
+
+    Returns
+    -------
+    numpy.ndarray, shape (D,)
+        The prediction in the original units.
+
+    Raises
+    ------
+    TypeError
+        If ``net`` is not a :class:`TrainedCNEP`.
+    ValueError
+        If ``first`` has the wrong number of features.
+    """
+    import torch
+
+    check_instance("net", net, TrainedCNEP, "a TrainedCNEP")
+    y = torch.tensor(net.normaliser.transform(sm), dtype=torch.float32).reshape(1, 1, -1)
+    ctx = net.context(first)
+    g = None if ctx is None else torch.tensor(ctx, dtype=torch.float32).reshape(1, 1, -1)
+    with torch.no_grad():
+        mean, _, gate = net.model(torch.full((1, 1, 1), float(t0)), y,
+                                  torch.ones(1, 1, dtype=torch.bool),
+                                  torch.full((1, 1, 1), float(t1)), g, g)
+    e = int(gate.argmax(dim=1)[0])
+    return net.normaliser.inverse(mean[0, e, 0].numpy().astype(float))
+
+
+def switched_and_placed(run: dict) -> bool:
+    """Whether a switching run followed every scene change and placed the glass.
+
+    Parameters
+    ----------
+    run : dict
+        ``{"episode": Episode, "latency": [int | None, ...], ...}`` (the latencies from
+        :func:`switch_latencies`).
+
+    Returns
+    -------
+    bool
+
+    Raises
+    ------
+    TypeError
+        If ``run`` is not a dict.
+    ValueError
+        If it lacks ``"episode"`` or ``"latency"``.
+    """
+    check_instance("run", run, dict, "a dict")
+    if "episode" not in run or "latency" not in run:
+        raise ValueError(f"run must hold 'episode' and 'latency', got keys {sorted(run)}")
+    return run["episode"].success and all(x is not None for x in run["latency"])
+
+
+def result_rows(single: dict, switch_runs: list, close_err, one_to_one, seeds, *,
+                dt: float, claim: bool) -> list:
+    """The saved results of the pick-and-place chapter.
+
+    Parameters
+    ----------
+    single : dict
+        ``{scenario: [Episode, ...]}``: the single-scenario runs, ``len(seeds)`` equal blocks
+        per scenario, seed after seed.
+    switch_runs : list of dict
+        ``{"seed", "episode", "latency"}`` per switching run.
+    close_err : array_like, shape (N, 3)
+        :func:`closing_error` of every single run.
+    one_to_one : sequence of bool
+        Per seed: whether its expert map is one-to-one (:func:`expert_map`).
+    seeds : sequence of int
+        The training seeds, in the order of the blocks of ``single``.
+    dt : float
+        Seconds per control step.
+    claim : bool
+        Whether the chapter's claim held.
+
+    Returns
+    -------
+    list of lfdbook.results.ResultRow
+        Switching success per seed, latency (upper bound ``(latency + 1) * dt``; no row when
+        no change was followed), share of followed changes, success per scenario and seed,
+        closing errors (CNEP, when a run closed, and the blind baseline), the expert maps and
+        the claim.
+
+    Raises
+    ------
+    ValueError
+        If ``seeds`` is empty, a scenario's runs do not split into one block per seed, or
+        ``close_err`` is not ``(N, 3)``.
+    """
+    from lfdbook.results import ResultRow
+
+    seeds = list(seeds)
+    if not seeds:
+        raise ValueError("seeds must not be empty")
+    close_err = np.asarray(close_err, dtype=float)
+    if close_err.ndim != 2 or close_err.shape[1] != 3:
+        raise ValueError(f"close_err must have shape (N, 3), got {close_err.shape}")
+    for k, v in single.items():
+        if not v or len(v) % len(seeds):
+            raise ValueError(f"single[{k}] must hold one equal block of runs per seed "
+                             f"({len(seeds)}), got {len(v)} runs")
+    switched = [lat for r in switch_runs for lat in r["latency"]]
+    ok_switch = [lat is not None for lat in switched]
+    lat_steps = np.array([lat for lat in switched if lat is not None], float)
+    closed = close_err[np.isfinite(close_err[:, 0])]
+    rows = []
+    per_seed_switch = [float(np.mean([r["episode"].success and None not in r["latency"]
+                                      for r in switch_runs if r["seed"] == sd])) for sd in seeds]
+    rows.append(ResultRow.over_seeds("CNEP-4", "switching_runs", "success_rate",
+                                     per_seed_switch))
+    if len(lat_steps):
+        rows.append(ResultRow("CNEP-4", "switching_runs", "switch_latency_s",
+                              float((lat_steps.mean() + 1) * dt), float(lat_steps.std() * dt),
+                              len(lat_steps)))
+    rows.append(ResultRow("CNEP-4", "switching_runs", "switched_fraction",
+                          float(np.mean(ok_switch)), 0.0, len(ok_switch)))
+    for k in range(len(SCENARIOS)):
+        n1 = len(single[k]) // len(seeds)
+        rows.append(ResultRow.over_seeds(
+            "CNEP-4", f"scenario_{k}", "success_rate",
+            [float(np.mean([ep.success for ep in single[k][i * n1:(i + 1) * n1]]))
+             for i in range(len(seeds))]))
+    if len(closed):
+        rows.append(ResultRow("CNEP-4", "single_runs", "closing_error_mm",
+                              float(np.median(closed[:, 0])), float(closed[:, 0].std()),
+                              len(closed)))
+    rows.append(ResultRow("blind (nominal grasp point)", "single_runs", "closing_error_mm",
+                          float(np.median(close_err[:, 2])), float(close_err[:, 2].std()),
+                          len(close_err)))
+    rows.append(ResultRow.over_seeds("CNEP-4", "expert_map", "one_to_one",
+                                     [float(x) for x in one_to_one]))
+    rows.append(ResultRow("CNEP-4", "pick_and_place", "claim", float(claim), 0.0, 1))
+    return rows
