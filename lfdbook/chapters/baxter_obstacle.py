@@ -41,7 +41,7 @@ import numpy as np
 from lfdbook import paths
 from lfdbook.seeding import check_seed
 from lfdbook.sim import baxter
-from lfdbook.validation import check_positive_int
+from lfdbook.validation import check_choice, check_positive_int
 
 #: Where trained networks are cached (a build product, never committed).
 CACHE_DIR = paths.CACHE_DIR / "baxter_obstacle"
@@ -118,15 +118,9 @@ def press_target() -> np.ndarray:
     return np.array([BUTTON_CENTRE[0], BUTTON_CENTRE[1], PRESS_Z])
 
 
-def _check_side(side: str) -> float:
-    if side not in SIDES:
-        raise ValueError(f"side must be one of {SIDES}, got {side!r}")
-    return 1.0 if side == "left" else -1.0
-
-
 def via_points(side: str) -> tuple[np.ndarray, np.ndarray]:
     """The via-point times ``(P,)`` and grip-site positions ``(P, 3)`` of one demonstration."""
-    s = _check_side(side)
+    s = 1.0 if check_choice("side", side, SIDES) == "left" else -1.0
     xyz = np.array(VIA_XYZ, float)
     pos = np.c_[xyz[:, 0], BOX_CENTRE[1] + s * xyz[:, 1], xyz[:, 2]]
     return np.array(VIA_T), pos
@@ -173,9 +167,7 @@ class ObstacleDemos:
 
 
 def _check_space(space: str) -> str:
-    if space not in SPACES:
-        raise ValueError(f"space must be one of {SPACES}, got {space!r}")
-    return space
+    return check_choice("space", space, SPACES)
 
 
 @functools.lru_cache(maxsize=2)

@@ -46,7 +46,7 @@ from lfdbook.models.cnep import CNEP
 from lfdbook.models.cnp import CNMP
 from lfdbook.models.phases import LinearAndPositional, LinearPhase, PositionalEncoding
 from lfdbook.seeding import check_seed, seed_everything
-from lfdbook.validation import check_positive_float, check_positive_int
+from lfdbook.validation import check_choice, check_positive_float, check_positive_int
 
 #: Names of the three rhythmic modes (index = label).
 MODE_NAMES = ("sine", "anti-phase", "two-harmonic")
@@ -295,9 +295,7 @@ def _build(method: str, width: int, d_y: int, n_experts: int):
 
 
 def _check_method(method) -> str:
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {list(METHODS)}, got {method!r}")
-    return method
+    return check_choice("method", method, list(METHODS))
 
 
 def matched_width(method: str, d_y: int = 2, n_experts: int = N_MODES) -> int:

@@ -38,7 +38,7 @@ from typing import NamedTuple
 import numpy as np
 
 from lfdbook.data.demonstrations import Demonstrations
-from lfdbook.validation import check_positive_float, check_positive_int
+from lfdbook.validation import check_generator, check_positive_float, check_positive_int
 
 #: Amplitude ``A`` of both sets.
 PERIODIC_AMPLITUDE = 0.98
@@ -61,17 +61,11 @@ def complex_cycle(u) -> np.ndarray:
     return sum(a * np.sin(w * x) for a, w in COMPLEX_TERMS)
 
 
-def _check_rng(rng) -> np.random.Generator:
-    if not isinstance(rng, np.random.Generator):
-        raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
-    return rng
-
-
 def _periodic_set(shape: Callable, n, n_steps, rng, noise_std, max_cycles,
                   amplitude) -> Demonstrations:
     n = check_positive_int("n", n)
     n_steps = check_positive_int("n_steps", n_steps, minimum=2)
-    rng = _check_rng(rng)
+    rng = check_generator("rng", rng)
     noise_std = check_positive_float("noise_std", noise_std, allow_zero=True)
     max_cycles = check_positive_int("max_cycles", max_cycles)
     amplitude = check_positive_float("amplitude", amplitude)
@@ -185,7 +179,7 @@ def periodic_tests(demos: Demonstrations, n_tests: int = 1000, *, rng: np.random
     if not isinstance(demos, Demonstrations):
         raise TypeError(f"demos must be a Demonstrations, got {type(demos).__name__}")
     n_tests = check_positive_int("n_tests", n_tests)
-    rng = _check_rng(rng)
+    rng = check_generator("rng", rng)
     min_obs = check_positive_int("min_obs", min_obs)
     max_obs = check_positive_int("max_obs", max_obs)
     if max_obs < min_obs:

@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from lfdbook.data.demonstrations import Demonstrations
-from lfdbook.validation import as_array, check_positive_float, check_positive_int
+from lfdbook.validation import as_array, check_generator, check_positive_float, check_positive_int
 
 #: (amplitude, cycles over [0, 1], phase) of the two bimodal modes.
 BIMODAL_MODES = ((1.5, 1.0, 0.0), (1.0, 2.5, np.pi / 2))
@@ -51,8 +51,7 @@ def bimodal_sinusoids(n_per_mode: int = 80, n_steps: int = 200, *,
     n_per_mode = check_positive_int("n_per_mode", n_per_mode)
     n_steps = check_positive_int("n_steps", n_steps, minimum=2)
     offset_std = check_positive_float("offset_std", offset_std, allow_zero=True)
-    if not isinstance(rng, np.random.Generator):
-        raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+    check_generator("rng", rng)
     t = np.linspace(0.0, 1.0, n_steps)
     labels = np.tile([0, 1], n_per_mode)
     means = bimodal_mode_means(t)
@@ -61,12 +60,6 @@ def bimodal_sinusoids(n_per_mode: int = 80, n_steps: int = 200, *,
 
 
 # -- shared pieces ------------------------------------------------------------------------------
-def _check_generator(rng) -> np.random.Generator:
-    if not isinstance(rng, np.random.Generator):
-        raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
-    return rng
-
-
 def _times(name: str, t) -> np.ndarray:
     """Evaluation times for a ``*_mode_means`` function: a non-empty finite 1-D array."""
     return as_array(name, t, ndim=1)
@@ -126,7 +119,7 @@ def unimodal_promp_toy(n: int = 30, n_steps: int = 100, *, rng: np.random.Genera
     n = check_positive_int("n", n)
     n_steps = check_positive_int("n_steps", n_steps, minimum=2)
     weight_std = check_positive_float("weight_std", weight_std, allow_zero=True)
-    _check_generator(rng)
+    check_generator("rng", rng)
     t = np.linspace(0.0, 1.0, n_steps)
     weights = np.asarray(PROMP_TOY_WEIGHTS) + weight_std * rng.standard_normal((n, 4))
     y = -weights @ _promp_toy_features(t).T
@@ -180,7 +173,7 @@ def multimodal_sinusoids(n_modes: int = 4, n_per_mode: int = 32, n_steps: int = 
     n_per_mode = check_positive_int("n_per_mode", n_per_mode)
     n_steps = check_positive_int("n_steps", n_steps, minimum=2)
     offset_std = check_positive_float("offset_std", offset_std, allow_zero=True)
-    _check_generator(rng)
+    check_generator("rng", rng)
     t = np.linspace(0.0, 1.0, n_steps)
     labels = np.tile(np.arange(n_modes), n_per_mode)
     y = (multimodal_mode_means(t, n_modes)[labels]
@@ -227,7 +220,7 @@ def intersecting_trajectories(n_per_mode: int = 1, n_steps: int = 200, *,
     n_per_mode = check_positive_int("n_per_mode", n_per_mode)
     n_steps = check_positive_int("n_steps", n_steps, minimum=2)
     offset_std = check_positive_float("offset_std", offset_std, allow_zero=True)
-    _check_generator(rng)
+    check_generator("rng", rng)
     t = np.linspace(0.0, 1.0, n_steps)
     labels = np.tile(np.arange(4), n_per_mode)
     y = intersecting_mode_means(t)[labels] + offset_std * rng.standard_normal((len(labels), 1))

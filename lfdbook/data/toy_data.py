@@ -8,22 +8,15 @@ from __future__ import annotations
 
 import numpy as np
 
-
-def _check_count(name: str, value: object, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer):
-        raise TypeError(f"{name} must be an integer, got {value!r}")
-    if value < minimum:
-        raise ValueError(f"{name} must be at least {minimum}, got {value}")
-    return int(value)
+from lfdbook.validation import check_generator, check_positive_float, check_positive_int
 
 
 def _check_generator_args(n_demos, n_steps, rng, noise_std) -> tuple[int, int]:
-    n_demos = _check_count("n_demos", n_demos, 1)
-    n_steps = _check_count("n_steps", n_steps, 2)
-    if not isinstance(rng, np.random.Generator):
-        raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
-    if not np.isfinite(noise_std) or noise_std < 0:
-        raise ValueError(f"noise_std must be a non-negative number, got {noise_std!r}")
+    """The arguments both generators share (the checks live in :mod:`lfdbook.validation`)."""
+    n_demos = check_positive_int("n_demos", n_demos, 1)
+    n_steps = check_positive_int("n_steps", n_steps, 2)
+    check_generator("rng", rng)
+    check_positive_float("noise_std", noise_std, allow_zero=True)
     return n_demos, n_steps
 
 

@@ -159,10 +159,6 @@ def _check_data(data) -> str:
     return data
 
 
-def _check_profile(profile) -> str:
-    return get_profile(profile).name
-
-
 def default_n_demos(data: str, profile: str) -> int:
     """Demonstrations used when ``n_demos`` is None.
 
@@ -171,8 +167,8 @@ def default_n_demos(data: str, profile: str) -> int:
     """
     data = _check_data(data)
     if data == "scand":
-        return by_profile(_check_profile(profile), smoke=10, quick=30, full=30)
-    return by_profile(_check_profile(profile), smoke=40, quick=1500, full=1500)
+        return by_profile(profile, smoke=10, quick=30, full=30)
+    return by_profile(profile, smoke=40, quick=1500, full=1500)
 
 
 def _episodes(data: str, n_demos: int, seed: int) -> NavEpisodes:
@@ -552,7 +548,7 @@ def trained_local_controller(data: str, profile: str, seed: int = 0, n_demos: in
     from lfdbook.nav.learning import cached_model
 
     data = _check_data(data)
-    profile = _check_profile(profile)
+    profile = get_profile(profile).name
     seed = check_seed(seed)
     n = default_n_demos(data, profile) if n_demos is None else check_positive_int("n_demos",
                                                                                    n_demos)
@@ -742,7 +738,7 @@ def table_3_2(profile: str, sizes: Sequence[int] = (50, 250, 500, 1000, 1500), *
 
     from lfdbook.nav.scenarios import book_suite
 
-    profile = _check_profile(profile)
+    profile = get_profile(profile).name
     if isinstance(sizes, numbers.Integral) or not isinstance(sizes, Sequence) or not sizes:
         raise TypeError(f"sizes must be a non-empty sequence of integers, got {sizes!r}")
     sizes = [check_positive_int("sizes", s) for s in sizes]

@@ -77,10 +77,6 @@ def _check_circles(centres_name: str, centres, radii_name: str, radii):
     return c, r
 
 
-def _check_nonneg(name: str, value) -> float:
-    return check_positive_float(name, value, allow_zero=True)
-
-
 def _fmt(p) -> str:
     return "(" + ", ".join(f"{float(v):g}" for v in p) + ")"
 
@@ -206,8 +202,8 @@ class OccupancyGrid:
         """
         grid = cls(bounds, resolution)
         c, r = _check_circles("centres", centres, "radii", radii)
-        inflation = _check_nonneg("inflation", inflation)
-        border = _check_nonneg("border", border)
+        inflation = check_positive_float("inflation", inflation, allow_zero=True)
+        border = check_positive_float("border", border, allow_zero=True)
         xs, ys = grid.cell_centres_x, grid.cell_centres_y
         reach2 = (r + inflation) ** 2
         block = max(1, 2_000_000 // max(1, xs.size * ys.size))
@@ -414,7 +410,7 @@ def astar(grid: OccupancyGrid, start_xy, goal_xy, *, connectivity: int = 8, shor
     if not isinstance(shorten, bool | np.bool_):
         raise TypeError(f"shorten must be a bool, got {shorten!r}")
     if snap_radius is not None:
-        snap_radius = _check_nonneg("snap_radius", snap_radius)
+        snap_radius = check_positive_float("snap_radius", snap_radius, allow_zero=True)
     s_cell = _snap(grid, "start_xy", start, snap_radius)
     g_cell = _snap(grid, "goal_xy", goal, snap_radius)
 
@@ -574,10 +570,12 @@ class ElasticBand:
         p = as_array("path", path, ndim=2, last_dim=2)
         if len(p) < 2:
             raise ValueError(f"path must hold at least 2 points, got shape {p.shape}")
-        self.robot_radius = _check_nonneg("robot_radius", robot_radius)
+        self.robot_radius = check_positive_float("robot_radius", robot_radius, allow_zero=True)
         self.influence = check_positive_float("influence", influence)
-        self.contraction_gain = _check_nonneg("contraction_gain", contraction_gain)
-        self.repulsion_gain = _check_nonneg("repulsion_gain", repulsion_gain)
+        self.contraction_gain = check_positive_float("contraction_gain", contraction_gain,
+                                                     allow_zero=True)
+        self.repulsion_gain = check_positive_float("repulsion_gain", repulsion_gain,
+                                                   allow_zero=True)
         self.max_bubble_radius = check_positive_float("max_bubble_radius", max_bubble_radius)
         self.min_bubble_radius = check_positive_float("min_bubble_radius", min_bubble_radius)
         if self.min_bubble_radius >= self.max_bubble_radius:
@@ -803,7 +801,7 @@ class ElasticBand:
     def point_at(self, distance: float) -> np.ndarray:
         """The point at arc length ``distance`` along the band from its first bubble (clipped
         to the last bubble)."""
-        distance = _check_nonneg("distance", distance)
+        distance = check_positive_float("distance", distance, allow_zero=True)
         return self._points_at(np.array([distance]))[0]
 
     def _points_at(self, distances: np.ndarray) -> np.ndarray:
@@ -900,7 +898,7 @@ class AStarElasticBandsController:
         self.resolution = check_positive_float("resolution", resolution)
         self.robot_radius = check_positive_float("robot_radius", robot_radius)
         self.ped_radius = check_positive_float("ped_radius", ped_radius)
-        self.inflation = _check_nonneg("inflation", inflation)
+        self.inflation = check_positive_float("inflation", inflation, allow_zero=True)
         self.max_speed = check_positive_float("max_speed", max_speed)
         if obstacle_centres is None:
             if obstacle_radii is not None:
@@ -913,13 +911,15 @@ class AStarElasticBandsController:
         self.lookahead = check_positive_float("lookahead", lookahead)
         self.slowdown_distance = check_positive_float("slowdown_distance", slowdown_distance)
         self.replan_every = check_positive_int("replan_every", replan_every)
-        self.replan_gain = _check_nonneg("replan_gain", replan_gain)
+        self.replan_gain = check_positive_float("replan_gain", replan_gain, allow_zero=True)
         if self.replan_gain >= 1:
             raise ValueError(f"replan_gain must be < 1, got {self.replan_gain}")
         self.band_iterations = check_positive_int("band_iterations", band_iterations, minimum=0)
         self.influence = check_positive_float("influence", influence)
-        self.prediction_time = _check_nonneg("prediction_time", prediction_time)
-        self.wall_clearance = _check_nonneg("wall_clearance", wall_clearance)
+        self.prediction_time = check_positive_float("prediction_time", prediction_time,
+                                                    allow_zero=True)
+        self.wall_clearance = check_positive_float("wall_clearance", wall_clearance,
+                                                   allow_zero=True)
         self.reset()
 
     def reset(self) -> None:

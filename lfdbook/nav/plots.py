@@ -44,8 +44,8 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch, Rectangle
 
 from lfdbook.nav.metrics import THESIS_ZONES, check_zones, nearest_pedestrian_distance
-from lfdbook.nav.world import Episode
-from lfdbook.validation import check_positive_float
+from lfdbook.nav.world import Episode, check_episode
+from lfdbook.validation import check_bool, check_positive_float
 
 __all__ = [
     "METHOD_COLOURS",
@@ -77,13 +77,6 @@ _PERSONAL_COLOUR = "#ff9f1c"
 # input checking
 # ---------------------------------------------------------------------------------------------
 
-def _check_episode(episode, name: str = "episode") -> Episode:
-    if not isinstance(episode, Episode):
-        raise TypeError(f"{name} must be an lfdbook.nav.world.Episode (from rollout), got "
-                        f"{type(episode).__name__}")
-    return episode
-
-
 def _check_ax(ax, **subplots_kw) -> Axes:
     if ax is None:
         import matplotlib.pyplot as plt
@@ -93,12 +86,6 @@ def _check_ax(ax, **subplots_kw) -> Axes:
     if not isinstance(ax, Axes):
         raise TypeError(f"ax must be a matplotlib Axes or None, got {type(ax).__name__}")
     return ax
-
-
-def _check_bool(name: str, value) -> bool:
-    if not isinstance(value, bool | np.bool_):
-        raise TypeError(f"{name} must be True or False, got {value!r}")
-    return bool(value)
 
 
 def _time_indices(show_zones_at, episode: Episode, d: np.ndarray) -> list[int]:
@@ -282,12 +269,12 @@ def plot_episode(episode: Episode, ax: Axes | None = None, *, zones=THESIS_ZONES
         ``zones`` is not a pair of radii with intimate < personal; an index of
         ``show_zones_at`` is out of range.
     """
-    episode = _check_episode(episode)
+    episode = check_episode("episode", episode)
     intimate, personal = check_zones(zones)
-    time_colour = _check_bool("time_colour", time_colour)
-    speed_colour = _check_bool("speed_colour", speed_colour)
-    colorbar = _check_bool("colorbar", colorbar)
-    legend = _check_bool("legend", legend)
+    time_colour = check_bool("time_colour", time_colour)
+    speed_colour = check_bool("speed_colour", speed_colour)
+    colorbar = check_bool("colorbar", colorbar)
+    legend = check_bool("legend", legend)
     d = nearest_pedestrian_distance(episode.robot, episode.peds)
     at = _time_indices(show_zones_at, episode, d)
     ax = _check_ax(ax, figsize=(6.4, 6.6), layout="constrained")
@@ -405,9 +392,9 @@ def plot_distance_to_people(episode: Episode, ax: Axes | None = None, *, zones=T
     TypeError, ValueError
         As :func:`plot_episode` for ``episode``, ``ax`` and ``zones``.
     """
-    episode = _check_episode(episode)
+    episode = check_episode("episode", episode)
     intimate, personal = check_zones(zones)
-    legend = _check_bool("legend", legend)
+    legend = check_bool("legend", legend)
     ax = _check_ax(ax, figsize=(7, 3.4), layout="constrained")
     d = nearest_pedestrian_distance(episode.robot, episode.peds)
     t = episode.times
@@ -475,7 +462,7 @@ def plot_episodes(episodes, ncols: int = 4, *, panel_size: float = 3.0,
     if not episodes:
         raise ValueError("episodes is empty: give at least one Episode")
     for i, ep in enumerate(episodes):
-        _check_episode(ep, f"episodes[{i}]")
+        check_episode(f"episodes[{i}]", ep)
     if isinstance(ncols, bool) or not isinstance(ncols, numbers.Integral) or ncols < 1:
         raise ValueError(f"ncols must be a positive integer, got {ncols!r}")
     if not isinstance(panel_size, numbers.Real) or not panel_size > 0:
@@ -547,7 +534,7 @@ def compare_paths(episodes_by_method: Mapping[str, Episode], ax: Axes | None = N
                         f"{type(episodes_by_method).__name__}")
     if not episodes_by_method:
         raise ValueError("episodes_by_method is empty: give at least one method")
-    items = [(str(k), _check_episode(v, f"episodes_by_method[{k!r}]"))
+    items = [(str(k), check_episode(f"episodes_by_method[{k!r}]", v))
              for k, v in episodes_by_method.items()]
     first_name, first = items[0]
     for name, ep in items[1:]:
@@ -557,7 +544,7 @@ def compare_paths(episodes_by_method: Mapping[str, Episode], ax: Axes | None = N
     if colours is not None and not isinstance(colours, Mapping):
         raise TypeError(f"colours must be a dict of method name -> colour, got "
                         f"{type(colours).__name__}")
-    legend = _check_bool("legend", legend)
+    legend = check_bool("legend", legend)
     ax = _check_ax(ax, figsize=(6, 6.6), layout="constrained")
     _draw_world(ax, first)
     _draw_start_goal(ax, first)

@@ -40,7 +40,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from lfdbook.nav.metrics import DEFAULT_PED_RADIUS, DEFAULT_ROBOT_RADIUS
-from lfdbook.validation import as_array, check_positive_float
+from lfdbook.validation import as_array, check_instance, check_positive_float
 
 __all__ = [
     "PEDESTRIAN_SFM",
@@ -256,12 +256,6 @@ _EMPTY_OBST = np.zeros((0, 3))
 _EMPTY_WALLS = np.zeros((0, 4))
 
 
-def _check_params(params) -> SFMParams:
-    if not isinstance(params, SFMParams):
-        raise TypeError(f"params must be an SFMParams, got {type(params).__name__}")
-    return params
-
-
 def _check_radius(name: str, radius, n: int, default: float) -> np.ndarray:
     if radius is None:
         return np.full(n, default)
@@ -328,7 +322,7 @@ def social_forces(pos, vel, goals, params: SFMParams = PEDESTRIAN_SFM, *, others
         moved set push apart along +x / -x (by index order), an agent on top of an external
         agent backs away from its goal direction.
     """
-    params = _check_params(params)
+    params = check_instance("params", params, SFMParams, "an SFMParams")
     pos = as_array("pos", pos, ndim=2, last_dim=2, allow_empty=True)
     n = pos.shape[0]
     vel = as_array("vel", vel, ndim=2, last_dim=2, allow_empty=True)
@@ -437,7 +431,7 @@ class SFMController:
                  max_accel: float = 1.5, dt: float = 0.1,
                  robot_radius: float = DEFAULT_ROBOT_RADIUS,
                  ped_radius: float = DEFAULT_PED_RADIUS):
-        self.params = _check_params(params)
+        self.params = check_instance("params", params, SFMParams, "an SFMParams")
         self.max_speed = min(check_positive_float("max_speed", max_speed), params.max_speed)
         self.max_accel = check_positive_float("max_accel", max_accel)
         self.dt = check_positive_float("dt", dt)

@@ -35,7 +35,7 @@ import numbers
 
 import numpy as np
 
-from lfdbook.nav.world import Episode
+from lfdbook.nav.world import Episode, check_episode
 from lfdbook.sim.meshcat_scene import MeshcatScene, capsule_mesh
 
 __all__ = [
@@ -114,13 +114,6 @@ def _headings(vel: np.ndarray, fallback: float) -> np.ndarray:
     return np.unwrap(yaw[last])
 
 
-def _check_episode(episode) -> Episode:
-    if not isinstance(episode, Episode):
-        raise TypeError(f"episode must be an lfdbook.nav.world.Episode (from rollout), got "
-                        f"{type(episode).__name__}")
-    return episode
-
-
 def _check_max_frames(max_frames) -> int:
     if (isinstance(max_frames, bool) or not isinstance(max_frames, numbers.Integral)
             or max_frames < 2):
@@ -165,7 +158,7 @@ def frame_indices(num_samples: int, max_frames: int = DEFAULT_MAX_FRAMES) -> np.
 
 def scene_origin(episode: Episode) -> np.ndarray:
     """World point (2,) placed at the scene origin: the centre of the scenario's bounds."""
-    return np.asarray(_check_episode(episode).scenario.bounds, float).mean(axis=0)
+    return np.asarray(check_episode("episode", episode).scenario.bounds, float).mean(axis=0)
 
 
 def episode_scene(episode: Episode, *, fps: float | None = None, title: str | None = None,
@@ -209,7 +202,7 @@ def episode_scene(episode: Episode, *, fps: float | None = None, title: str | No
     """
     from meshcat import geometry as g
 
-    episode = _check_episode(episode)
+    episode = check_episode("episode", episode)
     max_frames = _check_max_frames(max_frames)
     if ped_shape not in ("capsule", "cylinder"):
         raise ValueError(f"ped_shape must be 'capsule' or 'cylinder', got {ped_shape!r}")

@@ -52,7 +52,13 @@ from lfdbook.nav.sfm import (
     check_walls,
     pair_fallback,
 )
-from lfdbook.validation import as_array, check_positive_float, check_positive_int
+from lfdbook.validation import (
+    as_array,
+    check_generator,
+    check_instance,
+    check_positive_float,
+    check_positive_int,
+)
 
 __all__ = [
     "DEFAULT_NUM_PEDS_OBSERVED",
@@ -62,6 +68,7 @@ __all__ = [
     "Scenario",
     "ScenarioConfig",
     "SocialNavEnv",
+    "check_episode",
     "observation_layout",
     "random_scenario",
     "rollout",
@@ -340,8 +347,7 @@ def random_scenario(rng: np.random.Generator, config: ScenarioConfig | None = No
     goal, or end within ``goal_clearance`` of the robot's goal are redrawn (a pedestrian that
     cannot be placed in ``max_tries`` draws is left out).
     """
-    if not isinstance(rng, np.random.Generator):
-        raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+    check_generator("rng", rng)
     cfg = ScenarioConfig() if config is None else config
     if not isinstance(cfg, ScenarioConfig):
         raise TypeError(f"config must be a ScenarioConfig, got {type(cfg).__name__}")
@@ -471,9 +477,7 @@ class SocialNavEnv(gym.Env):
         if not isinstance(peds_react_to_robot, bool | np.bool_):
             raise TypeError(f"peds_react_to_robot must be a bool, got {peds_react_to_robot!r}")
         self.peds_react_to_robot = bool(peds_react_to_robot)
-        if not isinstance(ped_params, SFMParams):
-            raise TypeError(f"ped_params must be an SFMParams, got {type(ped_params).__name__}")
-        self.ped_params = ped_params
+        self.ped_params = check_instance("ped_params", ped_params, SFMParams, "an SFMParams")
         if scenario_config is not None and not isinstance(scenario_config, ScenarioConfig):
             raise TypeError("scenario_config must be a ScenarioConfig, got "
                             f"{type(scenario_config).__name__}")
@@ -756,6 +760,29 @@ class Episode:
     def times(self) -> np.ndarray:
         """(T,) sample times [s]."""
         return np.arange(self.robot.shape[0]) * self.dt
+
+
+def check_episode(name: str, episode) -> Episode:
+    """``episode`` if it is an :class:`Episode`, else a TypeError naming ``name``.
+
+    Parameters
+    ----------
+    name : str
+        The argument's name, for the message.
+    episode : object
+        The value to check.
+
+    Returns
+    -------
+    Episode
+        ``episode``, unchanged.
+
+    Raises
+    ------
+    TypeError
+        If ``episode`` is not an :class:`Episode` (from :func:`rollout`).
+    """
+    return check_instance(name, episode, Episode, "an lfdbook.nav.world.Episode (from rollout)")
 
 
 def rollout(env, controller, scenario: Scenario | dict | None = None,

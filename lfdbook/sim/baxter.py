@@ -206,7 +206,7 @@ class Baxter:
         parked and the gripper open (``gripper = 1``) or closed (``0``); a command outside
         [0, 1] stops at the fingers' travel limits, NaN is refused."""
         full = self.model.qpos0.copy()
-        full[self.arm_qpos] = Q_READY if q is None else self._check_q("q", q)[0]
+        full[self.arm_qpos] = Q_READY if q is None else _as_poses("q", q, len(ARM_JOINTS))[0]
         full[self.left_qpos] = LEFT_PARK
         g = _check_gripper(gripper)
         left = FINGER_CLOSED + g * (FINGER_OPEN - FINGER_CLOSED)
@@ -215,7 +215,7 @@ class Baxter:
 
     def qpos_path(self, q, gripper=None) -> np.ndarray:
         """``(T, nq)`` full joint positions for a right-arm path ``q`` ``(T, 7)``."""
-        q = self._check_q("q", q)
+        q = _as_poses("q", q, len(ARM_JOINTS))
         if gripper is None:
             g = np.ones(len(q))
         else:
@@ -228,9 +228,6 @@ class Baxter:
         for t in range(len(q)):
             out[t] = self.qpos(q[t], g[t])
         return out
-
-    def _check_q(self, name: str, q) -> np.ndarray:
-        return _as_poses(name, q, len(ARM_JOINTS))
 
     # ----------------------------------------------------------------- kinematics
     def fk(self, q, reference=None) -> np.ndarray:
@@ -246,7 +243,7 @@ class Baxter:
         the one whose first row agrees with it."""
         import mujoco
 
-        q = self._check_q("q", q)
+        q = _as_poses("q", q, len(ARM_JOINTS))
         out = np.empty((len(q), 7))
         d = self.data
         for t in range(len(q)):
@@ -307,7 +304,7 @@ class Baxter:
                 raise ValueError(f"{name} must be a finite number >= 0, got {value}")
         quats = quat_normalise(poses[:, 3:], "poses[:, 3:]")
         mink, cfg, task, posture, limits, constraints = self._ik_parts()
-        q = Q_READY if q0 is None else self._check_q("q0", q0)[0]
+        q = Q_READY if q0 is None else _as_poses("q0", q0, len(ARM_JOINTS))[0]
         full = self.qpos(q)
         cfg.update(full)
         posture.set_target(full)
