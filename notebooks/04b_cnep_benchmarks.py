@@ -188,23 +188,12 @@ for d in cx.TABLE_4_1_SETS:
 
 # %%
 def show(result, title):
-    print(title)
-    print(f"{'method':17s} {'set':11s} {'MAD':>16s} {'± over tests':>13s} {'MSE':>19s} {'n':>3s}")
-    for e in result["table"]:
-        print(f"{e['method']:17s} {e['dataset']:11s} {e['mad']:8.4f} ± {e['mad_std']:.4f} "
-              f"{e['mad_test_std']:13.4f} {e['mse']:10.5f} ± {e['mse_std']:.5f} {e['n']:3d}")
+    print("\n".join(cx.table_lines(result, title)))
 
 
 def show_tests(result, best):
-    for column, versus in result["tests"].items():
-        for other, res in versus.items():
-            if res is None:
-                continue
-            welch = "n/a" if res["welch_p"] is None else f"{res['welch_p']:.2g}"
-            label = other if " vs " in other else f"{best} vs {other}"
-            print(f"{column:11s} {label:25s}: MAD ratio {res['ratio']:6.3f}, "
-                  f"better on {100 * res['tests_won']:3.0f} % of tests, Wilcoxon p "
-                  f"{res['wilcoxon_p']:.2g}, Welch over seeds p {welch}")
+    for line in cx.comparison_lines(result, best):
+        print(line)
 
 
 t41 = cx.table_4_1(runs, classical)
@@ -334,34 +323,27 @@ show_tests(t43, "")
 
 
 # %%
-def mean_mad(result, method, column):
-    for e in result["table"]:
-        if e["method"] == method and e["dataset"] == column:
-            return e["mad"]
-    return None
-
-
 claims = {}
 for d in ("bimodal", "multimodal"):
     others = {e["method"]: e["mad"] for e in t41["table"]
               if e["dataset"] == d and e["method"] != "CNEP"}
     best_other = min(others, key=others.get)
-    claims[f"CNEP lowest on {d}"] = (mean_mad(t41, "CNEP", d) < others[best_other],
-                                     f"CNEP {mean_mad(t41, 'CNEP', d):.4f}, best other "
+    claims[f"CNEP lowest on {d}"] = (cx.table_mad(t41, "CNEP", d) < others[best_other],
+                                     f"CNEP {cx.table_mad(t41, 'CNEP', d):.4f}, best other "
                                      f"{best_other} {others[best_other]:.4f}")
 uni = {e["method"]: e["mad"] for e in t41["table"] if e["dataset"] == "unimodal"}
 claims["all close on unimodal (within 0.03)"] = (max(uni.values()) - min(uni.values()) < 0.03,
                                                  f"range {min(uni.values()):.4f} to "
                                                  f"{max(uni.values()):.4f}")
 if "multimodal" in cfg["sets_4_2"]:
-    abl = {m: mean_mad(t42, m, "multimodal") for m in ("CNEP-Uni", "CNEP-UnSpec", "CNEP-Rec",
+    abl = {m: cx.table_mad(t42, m, "multimodal") for m in ("CNEP-Uni", "CNEP-UnSpec", "CNEP-Rec",
                                                         "CNEP-MoE")}
     claims["CNEP beats each ablation on multimodal"] = (
-        all(v > mean_mad(t42, "CNEP", "multimodal") for v in abl.values()),
-        f"CNEP {mean_mad(t42, 'CNEP', 'multimodal'):.4f}; "
+        all(v > cx.table_mad(t42, "CNEP", "multimodal") for v in abl.values()),
+        f"CNEP {cx.table_mad(t42, 'CNEP', 'multimodal'):.4f}; "
         + ", ".join(f"{m} {v:.4f}" for m, v in abl.items()))
 if "6_modes" in cfg["sets_4_3"]:
-    k = {n: mean_mad(t43, f"CNEP-{n}", "6_modes") for n in cx.TABLE_4_3_EXPERTS}
+    k = {n: cx.table_mad(t43, f"CNEP-{n}", "6_modes") for n in cx.TABLE_4_3_EXPERTS}
     claims["4 or 8 experts beat 2 at 6 modes"] = (min(k[4], k[8]) < k[2],
                                                  ", ".join(f"K={n} {v:.4f}" for n, v in k.items()))
 for name, (holds, evidence) in claims.items():
@@ -422,7 +404,7 @@ if PROFILE == "full":
     assert t41["tests"]["bimodal"]["CNMP"]["tests_won"] >= 0.8  # 0.96
     assert 0.6 < ratio(t41, "multimodal", "CNMP") < 1.6  # 1.11: no advantage at this budget
     assert ratio(t41, "multimodal", "ProMP") < 0.3  # 0.17: ProMP averages four modes
-    assert mean_mad(t41, "GMM-GMR", "multimodal") < 1e-3  # exact on mode + offset sets
+    assert cx.table_mad(t41, "GMM-GMR", "multimodal") < 1e-3  # exact on mode + offset sets
     for other in ("CNEP-Uni", "CNEP-UnSpec", "CNEP-Rec", "CNEP-MoE"):
         assert ratio(t42, "multimodal", other) < 0.9, other  # 0.49, 0.74, 0.50, 0.76
     assert ratio(t43, "6_modes", "CNEP-8 vs CNEP-2") < 0.8  # 0.52

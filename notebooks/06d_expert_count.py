@@ -491,22 +491,8 @@ plt.show()
 
 # %%
 def paired(a_name, b_name):
-    a, b = errors(METHODS[a_name], "heldout"), errors(METHODS[b_name], "heldout")
-    pa = np.concatenate([a[n_of == n].mean(axis=0) for n in MODES])
-    pb = np.concatenate([b[n_of == n].mean(axis=0) for n in MODES])
-    # identical errors (pruning that changed no prediction) leave nothing to rank: p = 1
-    ra, rb = a.mean(axis=1), b.mean(axis=1)  # one mean per training run (set, seed)
-
-    def wilcoxon(x, y):
-        # identical errors (pruning that changed no prediction) leave nothing to rank: p = 1
-        return (1.0 if np.allclose(x, y, rtol=0, atol=1e-12)
-                else float(stats.wilcoxon(x, y, alternative="two-sided").pvalue))
-
-    return {"mean_a": float(pa.mean()), "mean_b": float(pb.mean()),
-            "ratio": float(pa.mean() / pb.mean()), "p": wilcoxon(ra, rb), "n": len(ra),
-            "runs_worse": int(np.sum(ra > rb)), "p_tests": wilcoxon(pa, pb),
-            "n_tests": len(pa), "a_better": float(np.mean(pa < pb)),
-            "a_worse": float(np.mean(pa > pb))}
+    return ec.paired_comparison(errors(METHODS[a_name], "heldout"),
+                                errors(METHODS[b_name], "heldout"), n_of, MODES)
 
 
 PAIRS = (("CNEP-K8-merged-ft", "CNEP-oracle"), ("CNEP-K8-pruned-ft", "CNEP-oracle"),

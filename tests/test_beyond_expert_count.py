@@ -232,3 +232,23 @@ def test_cache_keys_tell_specs_and_settings_apart(monkeypatch):
     before = ec.spec_key(base)
     monkeypatch.setattr(ec, "RECIPE", {**ec.RECIPE, "lr": 3e-4})
     assert ec.spec_key(base) != before  # a changed recipe retrains instead of loading
+
+
+# -- paired comparison of two methods' errors -----------------------------------------------------
+def test_paired_comparison_by_hand():
+    # three runs: two of a 2-mode set (two seeds), one of a 3-mode set; two tests each
+    a = np.array([[1.0, 2.0], [3.0, 4.0], [1.0, 1.0]])
+    b = np.array([[2.0, 2.0], [2.0, 2.0], [2.0, 4.0]])
+    c = ec.paired_comparison(a, b, [2, 2, 3], (2, 3))
+    # tests pooled as the seed mean per set: a -> [2, 3, 1, 1], b -> [2, 2, 2, 4]
+    assert np.isclose(c["mean_a"], 7 / 4) and np.isclose(c["mean_b"], 10 / 4)
+    assert np.isclose(c["ratio"], 0.7) and c["n"] == 3 and c["n_tests"] == 4
+    assert c["runs_worse"] == 1  # run means a [1.5, 3.5, 1] against b [2, 2, 3]
+    assert np.isclose(c["a_better"], 0.5) and np.isclose(c["a_worse"], 0.25)
+    assert 0.0 < c["p"] <= 1.0 and 0.0 < c["p_tests"] <= 1.0
+    same = ec.paired_comparison(a, a, [2, 2, 3], (2, 3))
+    assert same["p"] == 1.0 and same["p_tests"] == 1.0 and same["ratio"] == 1.0
+    with pytest.raises(ValueError, match="errors_a and errors_b"):
+        ec.paired_comparison(a, b[:2], [2, 2, 3], (2, 3))
+    with pytest.raises(ValueError, match="n_of"):
+        ec.paired_comparison(a, b, [2, 3], (2, 3))

@@ -165,3 +165,26 @@ def test_table_4_3_picks_runs_by_expert_count():
     assert got == {("CNEP-2", "6_modes"): 0.3, ("CNEP-4", "6_modes"): 0.1,
                    ("CNEP-8", "6_modes"): 0.2, ("CNEP-4", "4_modes"): 0.05}
     assert t["tests"]["6_modes"]["CNEP-4 vs CNEP-2"]["ratio"] == pytest.approx(1 / 3)
+
+
+def test_table_text_and_lookup_by_hand():
+    entry = {"method": "CNEP", "dataset": "bimodal", "mad": 0.01234, "mad_std": 0.002,
+             "mad_test_std": 0.0051, "mse": 0.000321, "mse_std": 0.00001, "n": 3}
+    res = {"ratio": 0.5, "tests_won": 0.8, "wilcoxon_p": 0.0012, "welch_p": None}
+    table = {"rows": [], "table": [entry],
+             "tests": {"bimodal": {"CNMP": res, "Stable MP": None},
+                       "6_modes": {"CNEP-4 vs CNEP-2": dict(res, welch_p=0.031)}}}
+    lines = cx.table_lines(table, "Table X")
+    assert lines[0] == "Table X" and lines[1].startswith("method") and len(lines) == 3
+    assert lines[2] == ("CNEP              bimodal       0.0123 ± 0.0020        0.0051    "
+                        "0.00032 ± 0.00001   3")
+    tests = cx.comparison_lines(table, "CNEP")
+    assert len(tests) == 2  # the missing comparison is skipped
+    assert tests[0].startswith("bimodal     CNEP vs CNMP") and "Welch over seeds p n/a" in tests[0]
+    assert "CNEP-4 vs CNEP-2" in tests[1] and tests[1].endswith("p 0.031")
+    assert "better on  80 % of tests" in tests[0] and "Wilcoxon p 0.0012" in tests[0]
+    assert cx.comparison_lines(dict(table, tests={}), "CNEP") == []
+    assert cx.table_mad(table, "CNEP", "bimodal") == 0.01234
+    assert cx.table_mad(table, "CNMP", "bimodal") is None
+    with pytest.raises(TypeError, match="result must be a table"):
+        cx.table_lines([entry], "Table X")

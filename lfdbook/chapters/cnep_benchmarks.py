@@ -54,7 +54,7 @@ from lfdbook.models.phases import PositionalEncoding, step_index_scale
 from lfdbook.profiles import get_profile
 from lfdbook.seeding import check_seed, seed_everything
 from lfdbook.training import fit
-from lfdbook.validation import check_positive_int
+from lfdbook.validation import check_instance, check_positive_int
 
 #: Positional-encoding features of every Chapter 4 network (frequencies scaled by 0.2).
 PE_DIM = 16
@@ -527,6 +527,84 @@ def table_4_3(runs) -> dict:
         tests[column] = {f"CNEP-{k} vs CNEP-2": _compare(methods, f"CNEP-{k}", ["CNEP-2"])
                          .get("CNEP-2") for k in (4, 8) if methods.get(f"CNEP-{k}")}
     return {"rows": rows, "table": table, "tests": tests}
+
+
+#: What :func:`table_lines`, :func:`comparison_lines` and :func:`table_mad` read.
+_TABLE_KIND = "a table from table_4_1, table_4_2 or table_4_3 (a dict)"
+
+
+def table_lines(result: dict, title: str) -> list[str]:
+    """The rows of a table (:func:`table_4_1`, :func:`table_4_2`, :func:`table_4_3`) as text.
+
+    Parameters
+    ----------
+    result : dict
+        The table.
+    title : str
+        The first line.
+
+    Returns
+    -------
+    list of str
+        The title, a header and one line per (method, set): MAD ± std over seeds, the spread
+        over tests (the thesis' ±), MSE ± std over seeds and the number of seeds.
+
+    Raises
+    ------
+    TypeError
+        If ``result`` is not such a table.
+    """
+    lines = [title, f"{'method':17s} {'set':11s} {'MAD':>16s} {'± over tests':>13s} "
+                    f"{'MSE':>19s} {'n':>3s}"]
+    for e in check_instance("result", result, dict, _TABLE_KIND)["table"]:
+        lines.append(f"{e['method']:17s} {e['dataset']:11s} {e['mad']:8.4f} ± "
+                     f"{e['mad_std']:.4f} {e['mad_test_std']:13.4f} {e['mse']:10.5f} ± "
+                     f"{e['mse_std']:.5f} {e['n']:3d}")
+    return lines
+
+
+def comparison_lines(result: dict, best: str) -> list[str]:
+    """The tests of a table as text, one line per comparison.
+
+    Parameters
+    ----------
+    result : dict
+        The table (:func:`table_4_1`, :func:`table_4_2`, :func:`table_4_3`).
+    best : str
+        The method the others are compared with (the label is ``"<best> vs <other>"`` unless
+        the table's key already names both).
+
+    Returns
+    -------
+    list of str
+        MAD ratio, share of tests won, Wilcoxon p and Welch p over seeds (``n/a`` when there
+        is one seed); empty when the table has no tests.
+
+    Raises
+    ------
+    TypeError
+        If ``result`` is not such a table.
+    """
+    lines = []
+    for column, versus in check_instance("result", result, dict, _TABLE_KIND)["tests"].items():
+        for other, res in versus.items():
+            if res is None:
+                continue
+            welch = "n/a" if res["welch_p"] is None else f"{res['welch_p']:.2g}"
+            label = other if " vs " in other else f"{best} vs {other}"
+            lines.append(f"{column:11s} {label:25s}: MAD ratio {res['ratio']:6.3f}, "
+                         f"better on {100 * res['tests_won']:3.0f} % of tests, Wilcoxon p "
+                         f"{res['wilcoxon_p']:.2g}, Welch over seeds p {welch}")
+    return lines
+
+
+def table_mad(result: dict, method: str, column: str) -> float | None:
+    """The mean MAD of ``method`` on ``column`` in a table, or ``None`` when it has no such
+    row."""
+    for e in check_instance("result", result, dict, _TABLE_KIND)["table"]:
+        if e["method"] == method and e["dataset"] == column:
+            return e["mad"]
+    return None
 
 
 # -- profiles and the jobs of each table -----------------------------------------------------------

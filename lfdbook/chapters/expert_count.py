@@ -435,6 +435,62 @@ def choose_tol(keeps, paths, n_modes: int, grid=TOL_GRID) -> tuple[float, np.nda
     return float(best[(len(best) - 1) // 2]), err
 
 
+def _wilcoxon_or_one(x: np.ndarray, y: np.ndarray) -> float:
+    """Two-sided Wilcoxon p of paired ``x`` and ``y``; 1.0 when they are identical (pruning
+    that changed no prediction leaves nothing to rank)."""
+    from scipy import stats
+
+    return (1.0 if np.allclose(x, y, rtol=0, atol=1e-12)
+            else float(stats.wilcoxon(x, y, alternative="two-sided").pvalue))
+
+
+def paired_comparison(errors_a, errors_b, n_of, modes) -> dict:
+    """Compare two methods' held-out errors, run by run and test by test.
+
+    Parameters
+    ----------
+    errors_a, errors_b : array_like, shape (R, T)
+        Per training run (a set and a seed) the error of each of its ``T`` held-out tests, the
+        runs in the same order for both methods.
+    n_of : array_like of int, shape (R,)
+        The mode count of each run's set.
+    modes : sequence of int
+        The mode counts, in the order their tests are pooled.
+
+    Returns
+    -------
+    dict
+        ``mean_a``, ``mean_b`` and ``ratio`` (over the tests, each the mean over the seeds of
+        its set), ``p`` (Wilcoxon over the ``n`` per-run means) and ``runs_worse`` (runs where
+        ``a`` is worse), ``p_tests`` (Wilcoxon over the ``n_tests`` tests) and the shares of
+        tests where ``a`` is lower (``a_better``) and higher (``a_worse``).  A p-value is 1.0
+        when both sides are identical.
+
+    Raises
+    ------
+    ValueError
+        If the error arrays are not 2-D of the same shape or ``n_of`` does not name one mode
+        count per run.
+    """
+    a = np.asarray(errors_a, dtype=float)
+    b = np.asarray(errors_b, dtype=float)
+    n_of = np.asarray(n_of)
+    if a.ndim != 2 or a.shape != b.shape:
+        raise ValueError(f"errors_a and errors_b must be (runs, tests) arrays of one shape, got "
+                         f"{a.shape} and {b.shape}")
+    if n_of.shape != (len(a),):
+        raise ValueError(f"n_of must hold one mode count per run ({len(a)}), got shape "
+                         f"{n_of.shape}")
+    pa = np.concatenate([a[n_of == n].mean(axis=0) for n in modes])
+    pb = np.concatenate([b[n_of == n].mean(axis=0) for n in modes])
+    ra, rb = a.mean(axis=1), b.mean(axis=1)  # one mean per training run (set, seed)
+    return {"mean_a": float(pa.mean()), "mean_b": float(pb.mean()),
+            "ratio": float(pa.mean() / pb.mean()), "p": _wilcoxon_or_one(ra, rb), "n": len(ra),
+            "runs_worse": int(np.sum(ra > rb)), "p_tests": _wilcoxon_or_one(pa, pb),
+            "n_tests": len(pa), "a_better": float(np.mean(pa < pb)),
+            "a_worse": float(np.mean(pa > pb))}
+
+
 # -- trainings ------------------------------------------------------------------------------------
 #: The training recipe of every network here (the Table 4.3 one with a faster schedule).
 RECIPE = {"batch_size": 32, "n_max": 10, "m_max": 10, "lr": 1e-3}
