@@ -49,7 +49,6 @@ import matplotlib.pyplot as plt
 import numpy as np
 import torch
 from IPython.display import display
-from matplotlib.patches import Circle, Rectangle
 
 import lfdbook
 from lfdbook.chapters import baxter_obstacle as bo
@@ -139,24 +138,9 @@ assert not any(m["collided"] or m["table_contact"] for m in demo_measures)
 assert all(m["reached"] for m in demo_measures)
 assert all(m["collided"] for m in averages.values())
 
-
 # %%
-def draw_table_top(ax):
-    """Box, button and table edge in a top view (x forward, y to the robot's left)."""
-    hx, hy, _ = bo.BOX_HALF
-    ax.add_patch(Rectangle((bo.BOX_CENTRE[0] - hx, bo.BOX_CENTRE[1] - hy), 2 * hx, 2 * hy,
-                           color="0.55", alpha=0.8, label="box"))
-    ax.add_patch(Circle(bo.BUTTON_CENTRE, bo.BUTTON_RADIUS, color="crimson", alpha=0.7,
-                        label="button"))
-    ax.set_xlim(0.42, 0.9)
-    ax.set_ylim(-0.78, -0.12)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-
-
 fig, axes = plt.subplots(1, 2, figsize=(12, 4.4), width_ratios=(1.3, 1))
-draw_table_top(axes[0])
+bo.draw_table_top(axes[0])
 for i in range(len(demos.sides)):
     axes[0].plot(demos.poses[i, :, 0], demos.poses[i, :, 1], "k--", lw=1.2,
                  label="demonstrations" if i == 0 else None)
@@ -372,7 +356,7 @@ if PROFILE == "full":
 seed0 = cfg["seeds"][0]
 fig, axes = plt.subplots(1, 2, figsize=(13, 5))
 for ax, space in zip(axes, bo.SPACES, strict=True):
-    draw_table_top(ax)
+    bo.draw_table_top(ax)
     for i in range(2):
         ax.plot(demos.poses[i, :, 0], demos.poses[i, :, 1], "k--", lw=1,
                 label="demonstrations" if i == 0 else None)

@@ -196,11 +196,7 @@ plt.show()
 
 # %%
 def measures(role, split="heldout", tau=0.1):
-    out = []
-    for s, e in zip(groups[role], evals[role], strict=True):
-        m = ec.effective_experts(e[split]["gate"], tau)
-        out.append({"n_modes": s["n_modes"], "seed": s["seed"], **m})
-    return out
+    return ec.run_measures(groups[role], evals[role], split, tau)
 
 
 over_measures = measures("over")
@@ -270,10 +266,7 @@ n_of = true_k["over"]
 
 
 def print_recovered(keeps, label):
-    print(f"{'modes':>5} " + " ".join(f"seed {s}" for s in SEEDS) + f"   (recovered K, {label})")
-    for n in MODES:
-        got = [len(k) for k, m in zip(keeps, n_of, strict=True) if m == n]
-        print(f"{n:5d} " + " ".join(f"{k:6d}" for k in got))
+    print("\n".join(ec.recovered_lines(keeps, n_of, SEEDS, MODES, label)))
 
 
 print_recovered(keeps_share["over"], "rule 1")
@@ -598,13 +591,6 @@ var_mad = np.mean([e["heldout"]["mad"].mean() for e in evals["variant"]])
 thesis_mad = np.mean([evals["over"][i]["heldout"]["mad"].mean() for i in same])
 
 
-def verdict_p(c):
-    if c["p"] >= 0.05:
-        return f"no significant difference (MAD ratio {c['ratio']:.2f}, p = {c['p']:.2g})"
-    return (f"{'worse' if c['ratio'] > 1 else 'better'} (MAD ratio {c['ratio']:.2f}, "
-            f"p = {c['p']:.2g})")
-
-
 print(f"Verdict ({PROFILE} profile, {len(SEEDS)} seed(s), {len(n_of)} runs of K = 8):")
 usage_flat = trend["usage_perplexity"][0] <= 0
 wins_follow = trend["win_perplexity"][0] > 0 and trend["win_perplexity"][1] < 0.05
@@ -618,9 +604,9 @@ print(f"* Rule 1 (win share >= {TAU:.2f}) is exact on {r1['hits']}/{r1['n']} run
       f"under-counts. Rule 2 (then merge, tol {TOL:g}) is exact on {r2['hits']}/{r2['n']} "
       f"(p = {r2['p']:.2g}; {r2['hits_out']}/{r2['n_out']} on the sets not used for tuning), "
       f"with {r2['over']} over- and {r2['under']} under-counts.")
-print(f"* Accuracy: rule 2 + fine-tune vs the oracle: {verdict_p(main)}; vs the unpruned K = 8 "
-      f"model with the same fine-tune: {verdict_p(control)}; the unpruned model without it vs "
-      f"the oracle: {verdict_p(comparisons['CNEP-K8', 'CNEP-oracle'])}.")
+print(f"* Accuracy: rule 2 + fine-tune vs the oracle: {ec.verdict(main)}; vs the unpruned K = 8 "
+      f"model with the same fine-tune: {ec.verdict(control)}; the unpruned model without it vs "
+      f"the oracle: {ec.verdict(comparisons['CNEP-K8', 'CNEP-oracle'])}.")
 print(f"* Without the batch-entropy term a single expert takes (almost) every test on "
       f"{int(collapsed.sum())}/{len(collapsed)} runs, and the held-out MAD of those runs is "
       f"{var_mad:.3f} against {thesis_mad:.3f} with the term.")

@@ -112,3 +112,23 @@ def test_there_are_at_least_fifteen_distinct_cases():
 def test_bad_input_raises_a_clear_error(name, call, exc, match, tmp_path):
     with pytest.raises(exc, match=match):
         call(tmp_path)
+
+
+def test_shared_checks_name_the_argument():
+    from lfdbook.validation import check_bool, check_choice, check_generator, check_instance
+
+    assert check_choice("side", "left", ("left", "right")) == "left"
+    with pytest.raises(ValueError, match=r"side must be one of \('left', 'right'\), got 'up'"):
+        check_choice("side", "up", ("left", "right"))
+    with pytest.raises(ValueError, match=r"method must be one of \['a', 'b'\], got None"):
+        check_choice("method", None, ["a", "b"])
+    rng = np.random.default_rng(0)
+    assert check_generator("rng", rng) is rng
+    with pytest.raises(TypeError, match="rng must be a numpy.random.Generator, got int"):
+        check_generator("rng", 0)
+    assert check_instance("d", {}, dict, "a dict") == {}
+    with pytest.raises(TypeError, match="d must be a dict, got list"):
+        check_instance("d", [], dict, "a dict")
+    assert check_bool("legend", np.bool_(True)) is True
+    with pytest.raises(TypeError, match="legend must be True or False, got 1"):
+        check_bool("legend", 1)

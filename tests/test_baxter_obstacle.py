@@ -262,3 +262,21 @@ def test_effect_cnep_passes_the_box_where_cnmp_hits_it():
     assert cnep["sides"]["through"] == 0, cnep["sides"]
     assert cnmp["collisions"] >= 8, cnmp["collisions"]
     assert s["tests"]["cartesian"]["mcnemar"]["p"] < 0.05
+
+
+def test_draw_table_top_draws_the_box_and_the_button():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots()
+    bo.draw_table_top(ax)
+    labels = sorted(p.get_label() for p in ax.patches)
+    assert labels == ["box", "button"]
+    assert ax.get_xlim() == (0.42, 0.9) and ax.get_aspect() == 1.0
+    box = next(p for p in ax.patches if p.get_label() == "box")
+    assert np.allclose(box.get_xy(), np.array(bo.BOX_CENTRE[:2]) - np.array(bo.BOX_HALF[:2]))
+    plt.close(fig)
+    with pytest.raises(TypeError, match="ax must be a matplotlib Axes"):
+        bo.draw_table_top(None)

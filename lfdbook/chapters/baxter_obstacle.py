@@ -41,7 +41,7 @@ import numpy as np
 from lfdbook import paths
 from lfdbook.seeding import check_seed
 from lfdbook.sim import baxter
-from lfdbook.validation import check_choice, check_positive_int
+from lfdbook.validation import check_choice, check_instance, check_positive_int
 
 #: Where trained networks are cached (a build product, never committed).
 CACHE_DIR = paths.CACHE_DIR / "baxter_obstacle"
@@ -116,6 +116,35 @@ def scene() -> baxter.Baxter:
 def press_target() -> np.ndarray:
     """Where the grip site ends a press: above the button's centre at :data:`PRESS_Z`."""
     return np.array([BUTTON_CENTRE[0], BUTTON_CENTRE[1], PRESS_Z])
+
+
+def draw_table_top(ax) -> None:
+    """Draw the box, the button and the table's extent in a top view.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        The axes to draw in (x forward, y to the robot's left, equal aspect).
+
+    Raises
+    ------
+    TypeError
+        If ``ax`` is not a matplotlib ``Axes``.
+    """
+    from matplotlib.axes import Axes
+    from matplotlib.patches import Circle, Rectangle
+
+    check_instance("ax", ax, Axes, "a matplotlib Axes")
+    hx, hy, _ = BOX_HALF
+    ax.add_patch(Rectangle((BOX_CENTRE[0] - hx, BOX_CENTRE[1] - hy), 2 * hx, 2 * hy,
+                           color="0.55", alpha=0.8, label="box"))
+    ax.add_patch(Circle(BUTTON_CENTRE, BUTTON_RADIUS, color="crimson", alpha=0.7,
+                        label="button"))
+    ax.set_xlim(0.42, 0.9)
+    ax.set_ylim(-0.78, -0.12)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
 
 
 def via_points(side: str) -> tuple[np.ndarray, np.ndarray]:

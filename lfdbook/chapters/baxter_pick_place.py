@@ -50,7 +50,7 @@ import numpy as np
 from lfdbook import paths
 from lfdbook.sim import baxter
 from lfdbook.sim.baxter import QUAT_DOWN, TABLE_TOP
-from lfdbook.validation import check_instance
+from lfdbook.validation import check_choice, check_instance
 
 # ----------------------------------------------------------------------------- geometry
 #: The glass (its body frame is the centre of the foot's underside, z along the stem).
@@ -91,8 +91,7 @@ HANG_GAP = 0.012
 def place_pose(place: str) -> np.ndarray:
     """The glass's 7-D pose when it sits on ``place`` (right side up on a hook, upside down on
     top of the rack)."""
-    if place not in PLACES:
-        raise ValueError(f"place must be one of {PLACES}, got {place!r}")
+    check_choice("place", place, PLACES)
     kind, num = place.split(" #")
     y = PLACE_Y[num]
     if kind == "Hang":
@@ -105,8 +104,7 @@ def place_pose(place: str) -> np.ndarray:
 
 def place_kind(place: str) -> str:
     """``"hang"`` or ``"put"``."""
-    if place not in PLACES:
-        raise ValueError(f"place must be one of {PLACES}, got {place!r}")
+    check_choice("place", place, PLACES)
     return "hang" if place.startswith("Hang") else "put"
 
 
@@ -990,8 +988,7 @@ def build_cnep(d_y: int, width: int = 128, seed: int = 0, phase: str = "linear",
     from lfdbook.models.phases import LinearAndPositional, step_index_scale
     from lfdbook.seeding import seed_everything
 
-    if phase not in PHASES:
-        raise ValueError(f"phase must be one of {PHASES}, got {phase!r}")
+    check_choice("phase", phase, PHASES)
     seed_everything(seed)
     ph = None if phase == "linear" else LinearAndPositional(PE_SIZE, step_index_scale(n_steps))
     return CNEP(d_y=d_y, d_gamma=d_gamma, n_experts=N_EXPERTS, encoder_widths=(width, width),

@@ -56,7 +56,7 @@ from lfdbook.evaluation.cnep_protocol import VAL_FRACTION, CNEPDataset
 from lfdbook.evaluation.protocols import ViaPointTest, nearest_demo
 from lfdbook.models.cnep import CNEP, LossWeights
 from lfdbook.seeding import check_seed
-from lfdbook.validation import check_positive_float, check_positive_int
+from lfdbook.validation import check_choice, check_positive_float, check_positive_int
 
 #: The mode counts of the study.
 MODE_COUNTS = (2, 3, 4, 5, 6)
@@ -489,6 +489,83 @@ def paired_comparison(errors_a, errors_b, n_of, modes) -> dict:
             "runs_worse": int(np.sum(ra > rb)), "p_tests": _wilcoxon_or_one(pa, pb),
             "n_tests": len(pa), "a_better": float(np.mean(pa < pb)),
             "a_worse": float(np.mean(pa > pb))}
+
+
+def run_measures(specs, evaluations, split: str = "heldout", tau: float = 0.1) -> list[dict]:
+    """:func:`effective_experts` of every training run's gate on one test split.
+
+    Parameters
+    ----------
+    specs : sequence of dict
+        The training specs (:func:`check_spec`), one per run.
+    evaluations : sequence of dict
+        :func:`evaluate` of each run, in the same order.
+    split : str
+        The test split (a key of :data:`SPLITS`).
+    tau : float
+        The threshold of the ``*_above`` counts.
+
+    Returns
+    -------
+    list of dict
+        Per run ``{"n_modes", "seed", **effective_experts(...)}``.
+
+    Raises
+    ------
+    ValueError
+        If ``specs`` and ``evaluations`` differ in length, or ``split`` is unknown.
+    """
+    if len(specs) != len(evaluations):
+        raise ValueError(f"specs and evaluations must pair up, got {len(specs)} and "
+                         f"{len(evaluations)}")
+    check_choice("split", split, list(SPLITS))
+    return [{"n_modes": s["n_modes"], "seed": s["seed"],
+             **effective_experts(e[split]["gate"], tau)}
+            for s, e in zip(specs, evaluations, strict=True)]
+
+
+def recovered_lines(keeps, n_of, seeds, modes, label: str) -> list[str]:
+    """The recovered expert count of every run as a text table (rows: mode counts, columns:
+    seeds).
+
+    Parameters
+    ----------
+    keeps : sequence of sequence of int
+        The experts each run keeps.
+    n_of : sequence of int
+        The mode count of each run's set, in the same order.
+    seeds, modes : sequence of int
+        The column and row labels.
+    label : str
+        Named in the header (which rule recovered the counts).
+
+    Returns
+    -------
+    list of str
+
+    Raises
+    ------
+    ValueError
+        If ``keeps`` and ``n_of`` differ in length.
+    """
+    if len(keeps) != len(n_of):
+        raise ValueError(f"keeps and n_of must pair up, got {len(keeps)} and {len(n_of)}")
+    lines = [f"{'modes':>5} " + " ".join(f"seed {s}" for s in seeds)
+             + f"   (recovered K, {label})"]
+    for n in modes:
+        got = [len(k) for k, m in zip(keeps, n_of, strict=True) if m == n]
+        lines.append(f"{n:5d} " + " ".join(f"{k:6d}" for k in got))
+    return lines
+
+
+def verdict(comparison: dict, alpha: float = 0.05) -> str:
+    """One comparison of :func:`paired_comparison` in words: ``"no significant difference"``
+    when its run-level p is at least ``alpha``, else ``"worse"`` or ``"better"``, with the MAD
+    ratio and p."""
+    detail = f"(MAD ratio {comparison['ratio']:.2f}, p = {comparison['p']:.2g})"
+    if comparison["p"] >= alpha:
+        return f"no significant difference {detail}"
+    return f"{'worse' if comparison['ratio'] > 1 else 'better'} {detail}"
 
 
 # -- trainings ------------------------------------------------------------------------------------
