@@ -31,7 +31,7 @@ import math
 
 import numpy as np
 
-from lfdbook.validation import as_array, check_positive_float, check_positive_int
+from lfdbook.validation import as_array, check_bool, check_positive_float, check_positive_int
 
 __all__ = [
     "AStarElasticBandsController",
@@ -407,8 +407,7 @@ def astar(grid: OccupancyGrid, start_xy, goal_xy, *, connectivity: int = 8, shor
     goal = as_array("goal_xy", goal_xy, ndim=1, last_dim=2)
     if isinstance(connectivity, bool) or connectivity not in (4, 8):
         raise ValueError(f"connectivity must be 4 or 8, got {connectivity!r}")
-    if not isinstance(shorten, bool | np.bool_):
-        raise TypeError(f"shorten must be a bool, got {shorten!r}")
+    shorten = check_bool("shorten", shorten)
     if snap_radius is not None:
         snap_radius = check_positive_float("snap_radius", snap_radius, allow_zero=True)
     s_cell = _snap(grid, "start_xy", start, snap_radius)

@@ -54,6 +54,7 @@ from lfdbook.nav.sfm import (
 )
 from lfdbook.validation import (
     as_array,
+    check_bool,
     check_generator,
     check_instance,
     check_positive_float,
@@ -474,9 +475,7 @@ class SocialNavEnv(gym.Env):
         self.num_peds_observed = check_positive_int("num_peds_observed", num_peds_observed)
         self.sensor_range = (math.inf if sensor_range is None
                              else check_positive_float("sensor_range", sensor_range))
-        if not isinstance(peds_react_to_robot, bool | np.bool_):
-            raise TypeError(f"peds_react_to_robot must be a bool, got {peds_react_to_robot!r}")
-        self.peds_react_to_robot = bool(peds_react_to_robot)
+        self.peds_react_to_robot = check_bool("peds_react_to_robot", peds_react_to_robot)
         self.ped_params = check_instance("ped_params", ped_params, SFMParams, "an SFMParams")
         if scenario_config is not None and not isinstance(scenario_config, ScenarioConfig):
             raise TypeError("scenario_config must be a ScenarioConfig, got "
