@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import json
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -56,6 +57,7 @@ from lfdbook.chapters.common import (
     phase_for,
     score_model,
 )
+from lfdbook.data.demonstrations import Demonstrations
 from lfdbook.evaluation import cnep_protocol, protocols
 from lfdbook.evaluation.stats import compare_methods
 from lfdbook.models.cnep import CNEP
@@ -114,8 +116,27 @@ def make_model(method: str, dataset: str, n_experts: int | None = None):
 
 
 # -- one training ---------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class JobData:
+    """What one job trains, validates and is scored on, resolved once from its data set's name
+    (:func:`job_data`); the cache key and the training both read it."""
+
+    train: Demonstrations
+    val: Demonstrations
+    tests: list
+    recipe: dict
+
+
+def job_data(job: dict) -> JobData:
+    """The training and validation splits, the saved tests and the recipe of ``job``."""
+    job = check_job(job)
+    train, val = cnep_protocol.cnep_dataset(job["dataset"])
+    return JobData(train, val, cnep_protocol.tests_for(job["dataset"]),
+                   recipe_for(job["dataset"]))
+
+
 def train_job(job: dict, *, progress: bool = False, keep_model: bool = False,
-              gate_every: int = 0) -> dict:
+              gate_every: int = 0, data: JobData | None = None) -> dict:
     """Train and score one network described by ``job``.
 
     ``job``: ``method`` (:data:`NEURAL_METHODS`), ``dataset``, ``n_iters``, ``seed`` and
@@ -123,14 +144,17 @@ def train_job(job: dict, *, progress: bool = False, keep_model: bool = False,
     only), per-test ``mad``/``mse`` (and ``moe_mad``/``moe_mse``, ``routing`` and ``usage`` for
     a CNEP), the loss ``history`` and, with ``gate_every``, ``gate_trace``: the mean gate
     probabilities of each mode's validation demonstrations every ``gate_every`` iterations.
+    ``data``: the job's :func:`job_data`, when the caller has it already.
     """
     job = check_job(job)
-    dataset = job["dataset"]
+    data = job_data(job) if data is None else data
+    if not isinstance(data, JobData):
+        raise TypeError(f"data must be a JobData, got {type(data).__name__}")
+    train, val, tests = data.train, data.val, data.tests
     if job["method"] == "Stable MP":
-        train, _ = cnep_protocol.cnep_dataset(dataset)
-        return _train_stable_mp(job, train, cnep_protocol.tests_for(dataset),
-                                progress=progress, keep_model=keep_model)
-    train, val, tests, model = _job_setup(job)
+        return _train_stable_mp(job, train, tests, progress=progress, keep_model=keep_model)
+    seed_everything(job["seed"])
+    model = make_model(job["method"], job["dataset"], job.get("n_experts"))
     is_cnep = isinstance(model, CNEP)
     trace = {"iters": [], "gate": []}
     gate_rng_seed = 11
@@ -145,7 +169,7 @@ def train_job(job: dict, *, progress: bool = False, keep_model: bool = False,
     history = fit(model, train, val, n_iters=job["n_iters"], seed=job["seed"],
                   shared_times=is_cnep, progress=progress,
                   callback=record_gate if (gate_every and is_cnep) else None,
-                  callback_every=gate_every or 100, **recipe_for(dataset))
+                  callback_every=gate_every or 100, **data.recipe)
     wall = time.perf_counter() - start
     model.eval()
     out = dict(job, n_params=n_params(model), wall_s=wall, **score_model(model, train, tests))
@@ -165,14 +189,6 @@ def train_job(job: dict, *, progress: bool = False, keep_model: bool = False,
     if keep_model:
         out["model"] = model
     return out
-
-
-def _job_setup(job: dict):
-    """A checked network job's ``(train, val, tests, model)``, the model seeded by the job."""
-    train, val = cnep_protocol.cnep_dataset(job["dataset"])
-    tests = cnep_protocol.tests_for(job["dataset"])
-    seed_everything(job["seed"])
-    return train, val, tests, make_model(job["method"], job["dataset"], job.get("n_experts"))
 
 
 def _train_stable_mp(job, train, tests, *, progress, keep_model) -> dict:
@@ -224,8 +240,10 @@ def budget_curve(job: dict, every: int) -> dict:
         raise ValueError("budget_curve trains the networks of NEURAL_METHODS, not Stable MP")
     every = check_positive_int("every", every)
     torch.set_num_threads(1)
-    dataset = job["dataset"]
-    train, _, tests, model = _job_setup(job)
+    data = job_data(job)
+    train, tests = data.train, data.tests
+    seed_everything(job["seed"])
+    model = make_model(job["method"], job["dataset"], job.get("n_experts"))
     curve = {"iters": [], "mad": [], "mse": []}
 
     def evaluate(i, m, history):
@@ -239,7 +257,7 @@ def budget_curve(job: dict, every: int) -> dict:
     start = time.perf_counter()
     fit(model, train, None, n_iters=job["n_iters"], seed=job["seed"],
         shared_times=isinstance(model, CNEP), progress=False, callback=evaluate,
-        callback_every=every, restore_best=False, **recipe_for(dataset))
+        callback_every=every, restore_best=False, **data.recipe)
     return {"job": job, **curve, "wall_s": time.perf_counter() - start}
 
 
@@ -267,24 +285,24 @@ def job_name(job: dict) -> str:
     return f"{job['dataset']}_{job['method']}_{k}s{job['seed']}_{job['n_iters']}"
 
 
-def job_cache_key(job: dict) -> dict:
+def job_cache_key(job: dict, data: JobData | None = None) -> dict:
     """Everything that decides a job's result besides the source: the job, the network's config
     (none for Stable MP, whose settings are in its source), the recipe and the digest of the
-    bytes of the training and validation sets and the saved tests."""
+    bytes of the training and validation sets and the saved tests (``data``: the job's
+    :func:`job_data`, resolved here when not given)."""
     import torch
 
     from lfdbook.cache import data_digest
 
     job = check_job(job)
-    dataset = job["dataset"]
-    train, val = cnep_protocol.cnep_dataset(dataset)
-    tests = cnep_protocol.tests_for(dataset)
+    data = job_data(job) if data is None else data
     config = None
     if job["method"] != "Stable MP":
         with torch.random.fork_rng(devices=[]):  # building a network draws from the RNG
-            config = make_model(job["method"], dataset, job.get("n_experts")).config()
-    return {"job": job, "config": config, "recipe": recipe_for(dataset),
-            "data": data_digest([(d.Y, d.t, d.labels) for d in (train, val)], tests)}
+            config = make_model(job["method"], job["dataset"], job.get("n_experts")).config()
+    return {"job": job, "config": config, "recipe": data.recipe,
+            "data": data_digest([(d.Y, d.t, d.labels) for d in (data.train, data.val)],
+                                data.tests)}
 
 
 def _save_json(folder: Path, result: dict) -> None:
@@ -305,7 +323,9 @@ def cached_train_job(job: dict, cache_dir: str | Path | None = CACHE_DIR) -> dic
     from lfdbook.cache import train_or_load
 
     job = check_job(job)
-    return train_or_load(job_name(job), job_cache_key(job), lambda: train_job(job),
+    data = job_data(job)  # resolved once: the key and the training read the same arrays
+    return train_or_load(job_name(job), job_cache_key(job, data),
+                         lambda: train_job(job, data=data),
                          save=_save_json, load=_load_json, sources=SOURCES,
                          cache_dir=cache_dir)
 
