@@ -33,7 +33,8 @@ import time
 import numpy as np
 import torch
 
-from lfdbook.nav.failure import Hysteresis, trained_detector
+from lfdbook.nav.arbiter import Hysteresis
+from lfdbook.nav.failure import trained_detector
 from lfdbook.nav.global_controller import trained_global_planner
 from lfdbook.nav.local_controller import trained_local_controller
 from lfdbook.nav.pipeline import NavigationPipeline

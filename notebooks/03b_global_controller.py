@@ -51,7 +51,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import lfdbook
-from lfdbook.nav import demonstrations, metrics, scenarios
+from lfdbook.nav import demonstrations, frames, metrics, scenarios
 from lfdbook.nav import global_controller as gc
 from lfdbook.nav.learning import sfm_demonstrations
 from lfdbook.profiles import by_profile, get_profile
@@ -464,11 +464,11 @@ for side, colour in ((+1, "tab:green"), (-1, "tab:orange")):
     via = ped + side * 1.2 * normal
     obs_t = np.array([0.0, 1.0, t_ped])
     obs_w = np.stack([sc.start, sc.goal, via])
-    rot = gc._rotations(sc.start[None], sc.goal[None])
-    obs_f = cnp._to_frame(obs_w[None], sc.start[None], rot)[0]
+    rot = frames.rotation(sc.start[None], sc.goal[None])
+    obs_f = cnp.to_frame(obs_w[None], sc.start[None], rot)[0]
     ctx = demonstrations.global_context(sc.start, sc.goal, sc.ped_pos, frame="egocentric")
     pred = cnp.model.predict(obs_t, obs_f, cnp.t, context=ctx)
-    mean_w = cnp._from_frame(pred.mean[None], sc.start[None], rot)[0]
+    mean_w = cnp.from_frame(pred.mean[None], sc.start[None], rot)[0]
     side_name = "left" if side > 0 else "right"
     ax.plot(*mean_w.T, color=colour, lw=2, label=f"CNP + via-point {side_name}")
     ax.plot(*via, "x", color=colour, ms=9)
@@ -495,12 +495,12 @@ plt.show()
 starts_all = np.stack([s.start for s in suite])
 goals_all = np.stack([s.goal for s in suite])
 peds_all = [s.ped_pos for s in suite]
-rot_all = gc._rotations(starts_all, goals_all)
+rot_all = frames.rotation(starts_all, goals_all)
 ctx_all = np.stack([demonstrations.global_context(s.start, s.goal, s.ped_pos,
                                                   frame="egocentric") for s in suite])
 pred = cnp.model.predict(np.zeros((len(suite), 1)), np.zeros((len(suite), 1, 2)),
                          np.tile(cnp.t, (len(suite), 1)), context=ctx_all)
-start_only = cnp._from_frame(pred.mean, starts_all, rot_all)
+start_only = cnp.from_frame(pred.mean, starts_all, rot_all)
 cond = gc.figure_3_9({"CNP start+goal": fig39["plans"]["CNP"], "CNP start only": start_only},
                      suite, compare=("CNP start+goal", "CNP start only"))
 for name, s in cond["per_scene"].items():

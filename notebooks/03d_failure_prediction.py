@@ -46,6 +46,7 @@ from matplotlib.collections import LineCollection
 import lfdbook
 from lfdbook.nav import failure as fl
 from lfdbook.nav import plots
+from lfdbook.nav.arbiter import Hysteresis
 from lfdbook.nav.local_controller import default_n_demos, trained_local_controller
 from lfdbook.nav.metrics import THESIS_ZONES
 from lfdbook.nav.scenarios import book_suite
@@ -370,7 +371,9 @@ plt.show()
 # consecutive scores below `off <= on`. The book uses `on` = the calibrated threshold, `off` =
 # half of it and 10 steps (1 s at 10 Hz). `SafeController` wraps the local controller (the CNP
 # of notebook 03c), the SFM fallback and the detector into one world controller and records,
-# per step, the score and who drove.
+# per step, the score and who drove. The decision is made by `lfdbook.nav.arbiter.Arbiter`, the
+# same one the complete pipeline of notebook 03e uses; it counts a hand-over at every step where
+# a different controller drives than at the step before.
 #
 # The local controller does not drive to the final goal directly: the global controller hands
 # it via-points. Here a stand-in does that job, a point 4 m ahead on the straight line to the
@@ -417,7 +420,7 @@ class ViaPoint:
 
 def safe(primary, det):
     return fl.SafeController(primary, sfm, det,
-                             hysteresis=fl.Hysteresis(det.threshold, det.threshold / 2, 10))
+                             hysteresis=Hysteresis(det.threshold, det.threshold / 2, 10))
 
 
 cnp = trained_local_controller("sim", PROFILE)  # notebook 3c's local CNP
@@ -493,7 +496,7 @@ crossings = {name: int(np.count_nonzero(np.diff((w.scores > w.hysteresis.on).ast
 plain = {}
 for name, primary in primaries.items():
     on = rnd[SEED].threshold
-    watched_plain = fl.SafeController(primary, sfm, rnd[SEED], hysteresis=fl.Hysteresis(on, on, 1))
+    watched_plain = fl.SafeController(primary, sfm, rnd[SEED], hysteresis=Hysteresis(on, on, 1))
     plain[name] = (rollout(world, watched_plain, scene), watched_plain)
 for name, (_, ep, watched) in runs.items():
     ep_plain, w_plain = plain[name]
@@ -558,7 +561,8 @@ if PROFILE == "full":
 #
 # * The Failure Prediction Module scores every input row of the local controller; the fallback
 #   (the SFM) drives while the score is high, with hysteresis so that control changes hands
-#   seldom (`lfdbook.nav.failure`: `trained_detector`, `Hysteresis`, `SafeController`).
+#   seldom (`lfdbook.nav.failure`: `trained_detector`, `SafeController`; the hand-over itself,
+#   `Hysteresis` and the count of hand-overs, is `lfdbook.nav.arbiter`'s).
 # * The states that matter are those the demonstrations never contained and the robot can meet:
 #   a person closer than the SFM demonstrator ever let anyone come (0.74 m), the moments before
 #   a collision in a cluttered scene, a goal beyond the training range.

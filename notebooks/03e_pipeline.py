@@ -54,8 +54,9 @@ import numpy as np
 import lfdbook
 from lfdbook.chapters import pipeline as px
 from lfdbook.nav import plots, scenarios, view3d
+from lfdbook.nav.arbiter import Hysteresis
 from lfdbook.nav.baselines import AStarElasticBands
-from lfdbook.nav.failure import Hysteresis, trained_detector
+from lfdbook.nav.failure import trained_detector
 from lfdbook.nav.global_controller import trained_global_planner
 from lfdbook.nav.local_controller import trained_local_controller
 from lfdbook.nav.pipeline import NavigationPipeline

@@ -9,6 +9,7 @@ import torch
 from lfdbook.chapters import global_cnep as gcnep
 from lfdbook.models.cnep import CNEP, gate_weighted_nll
 from lfdbook.models.cnp import CNMP
+from lfdbook.nav import frames
 from lfdbook.nav import global_controller as gc
 from lfdbook.nav.world import Scenario
 
@@ -278,7 +279,7 @@ def test_cnep_trained_blind_plans_the_average_of_two_sides(bimodal):
     idx = np.argsort(-gcnep.mode_separation(bimodal.modes))[:2]
     scenes, modes = [bimodal.scenes[i] for i in idx], bimodal.modes[idx]
     starts = np.stack([s.start for s in scenes])
-    rot = gc._rotations(starts, np.stack([s.goal for s in scenes]))
+    rot = frames.rotation(starts, np.stack([s.goal for s in scenes]))
     half = gcnep.mode_separation(modes).mean() / 2
 
     def error(sides):

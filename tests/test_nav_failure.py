@@ -1,4 +1,5 @@
-"""Failure Prediction Module: detectors, ROC AUC, hysteresis, SafeController (thesis 3.2.3-4)."""
+"""Failure Prediction Module: detectors, ROC AUC, SafeController (thesis 3.2.3-4); the hysteresis
+itself is tested in test_nav_arbiter.py."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import numpy as np
 import pytest
 
 from lfdbook.nav import failure as fl
+from lfdbook.nav.arbiter import Hysteresis, count_switches
 from lfdbook.nav.demonstrations import local_features_from_observation
 from lfdbook.nav.sfm import SFMController
 from lfdbook.nav.world import Scenario, SocialNavEnv, rollout
@@ -212,28 +214,6 @@ def test_trained_detector_caches(tmp_path):
 
 # -- arbitration ------------------------------------------------------------------------------
 
-def test_hysteresis_state_machine():
-    h = fl.Hysteresis(on=1.0, off=0.5, hold_steps=3)
-    scores = [0, 2, 0.8, 0.4, 0.4, 0.6, 0.4, 0.4, 0.4, 0.4, 1.5, 0, np.nan]
-    want = [0, 1, 1, 1, 1, 1, 1, 1, 0, 0, 1, 1, 1]
-    assert [int(h.update(s)) for s in scores] == want
-    h.reset()
-    assert not h.active
-    # no chatter: a score wobbling around the on-threshold switches once
-    wobble = [0.9, 1.1] * 20
-    states = [h.update(s) for s in wobble]
-    assert sum(a != b for a, b in zip(states[:-1], states[1:], strict=True)) == 1
-
-
-def test_hysteresis_bad_arguments():
-    with pytest.raises(ValueError, match="off"):
-        fl.Hysteresis(on=0.5, off=1.0)
-    with pytest.raises(TypeError, match="on"):
-        fl.Hysteresis(on="high", off=0.1)
-    with pytest.raises(ValueError, match="hold_steps"):
-        fl.Hysteresis(on=1.0, off=0.5, hold_steps=0)
-
-
 class NearDetector:
     """Hand-made detector: a pedestrian within 1.5 m is out of distribution."""
 
@@ -250,7 +230,7 @@ def test_safe_controller_switches_to_fallback_near_people():
     straight = rollout(env, fl.StraightLineController(), sc)
     assert straight.collision  # the primary alone runs into the person
     safe = fl.SafeController(fl.StraightLineController(), SFMController.for_env(env),
-                             NearDetector(), hysteresis=fl.Hysteresis(0.5, 0.5, hold_steps=5))
+                             NearDetector(), hysteresis=Hysteresis(0.5, 0.5, hold_steps=5))
     ep = rollout(env, safe, sc)
     assert not ep.collision and ep.success
     assert 0 < safe.fallback_steps < ep.num_steps
@@ -265,8 +245,11 @@ def test_safe_controller_switches_to_fallback_near_people():
     recent = np.array([near[max(0, t - 5):t + 1].any() for t in range(near.size)])
     assert np.all(recent[safe.active])
     assert len(safe.log) == ep.num_steps and safe.scores.shape == (ep.num_steps,)
+    # the arbiter's record of hand-overs is the one count
+    assert safe.switches == count_switches(safe.active) == len(safe.arbiter.switch_steps)
+    assert safe.arbiter.switch_steps[0] == first
     safe.reset()
-    assert safe.log == [] and safe.fallback_steps == 0
+    assert safe.log == [] and safe.fallback_steps == 0 and safe.switches == 0
 
 
 def test_safe_controller_default_features_and_bad_arguments():
@@ -280,6 +263,7 @@ def test_safe_controller_default_features_and_bad_arguments():
     default = fl.SafeController(SFMController(), SFMController(), NearDetector())
     assert (default.hysteresis.on, default.hysteresis.off, default.hysteresis.hold_steps) == (
         0.5, 0.25, 10)
+    assert default.hysteresis is default.arbiter.hysteresis
     assert default.features is fl.row_from_observation
     with pytest.raises(TypeError, match="primary"):
         fl.SafeController(3, SFMController(), NearDetector())

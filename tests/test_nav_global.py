@@ -9,8 +9,8 @@ import pytest
 import torch
 
 from lfdbook.models.cnp import CNMP, FFNN
+from lfdbook.nav import frames, metrics
 from lfdbook.nav import global_controller as gc
-from lfdbook.nav import metrics
 from lfdbook.nav.demonstrations import from_global_frame, global_context, to_global_frame
 from lfdbook.nav.world import Scenario
 
@@ -92,10 +92,10 @@ def test_frame_conversion_matches_demonstrations(tiny):
     _, cnp, _ = tiny
     start, goal, _ = _task()
     pts = np.random.default_rng(0).normal(size=(1, 6, 2))
-    rot = gc._rotations(start[None], goal[None])
-    back = cnp._from_frame(pts, start[None], rot)[0]
+    rot = frames.rotation(start[None], goal[None])
+    back = cnp.from_frame(pts, start[None], rot)[0]
     np.testing.assert_allclose(back, from_global_frame(pts[0], start, goal, "egocentric"))
-    np.testing.assert_allclose(cnp._to_frame(back[None], start[None], rot)[0], pts[0],
+    np.testing.assert_allclose(cnp.to_frame(back[None], start[None], rot)[0], pts[0],
                                atol=1e-12)
     np.testing.assert_allclose(to_global_frame(back, start, goal, "egocentric"), pts[0],
                                atol=1e-12)

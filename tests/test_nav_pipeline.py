@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from lfdbook.chapters import pipeline as px
+from lfdbook.nav.arbiter import Hysteresis, count_switches, default_hysteresis
 from lfdbook.nav.pipeline import NavigationPipeline, via_points
 from lfdbook.nav.sfm import SFMController
 from lfdbook.nav.world import Scenario, SocialNavEnv, rollout
@@ -53,6 +54,11 @@ class NearPed:
 
     def score(self, row):
         return 1.0 if row[4] > 0 and np.hypot(row[2], row[3]) < 1.2 else 0.0
+
+
+def plain():
+    """A plain threshold at NearPed's 0.5: the fallback drives exactly while a person is near."""
+    return Hysteresis(0.5, 0.5, 1)
 
 
 def corridor(peds=()):
@@ -106,17 +112,39 @@ def test_detector_hands_control_to_fallback_and_back():
     bare = rollout(env, NavigationPipeline(StraightPlanner(), GoStraight()), corridor([ped]))
     assert bare.collision
     pipe = NavigationPipeline(StraightPlanner(), GoStraight(), detector=NearPed(),
-                              fallback=SFMController.for_env(env))
+                              fallback=SFMController.for_env(env), hysteresis=plain())
     ep = rollout(env, pipe, corridor([ped]))
     assert not ep.collision and ep.success
     modes = pipe.log.mode
     assert modes[0] == "local" and modes[-1] == "local" and "fallback" in modes
     assert pipe.log.extrapolated and pipe.log.switches >= 2
+    # the plain threshold: the fallback drove exactly on the flagged steps
+    assert [m == "fallback" for m in modes] == [s > 0.5 for s in pipe.log.score]
+    # one count of hand-overs, the arbiter's
+    assert pipe.log.switches == pipe.arbiter.switches == count_switches(
+        [m == "fallback" for m in modes])
     # monitor-only: the same states are flagged, but the local controller keeps driving
     mon = NavigationPipeline(StraightPlanner(), GoStraight(), detector=NearPed(),
-                             monitor_only=True)
+                             monitor_only=True, hysteresis=plain())
     ep = rollout(env, mon, corridor([ped]))
     assert ep.collision and mon.log.extrapolated and mon.log.fallback_steps == 0
+    assert mon.log.switches == 0 and mon.arbiter.switches == 0
+
+
+def test_default_hysteresis_is_the_arbiters():
+    env = SocialNavEnv(max_steps=300)
+    pipe = NavigationPipeline(StraightPlanner(), GoStraight(), detector=NearPed(),
+                              fallback=SFMController.for_env(env))
+    h, want = pipe.arbiter.hysteresis, default_hysteresis(NearPed.threshold)
+    assert (h.on, h.off, h.hold_steps) == (want.on, want.off, want.hold_steps) == (0.5, 0.25, 10)
+    ep = rollout(env, pipe, corridor([[0.1, 0.0]]))
+    fallback = np.array([m == "fallback" for m in pipe.log.mode])
+    flagged = np.array(pipe.log.score) > 0.5
+    # the hold keeps the fallback driving for 9 calm steps after a flagged one: released at
+    # the 10th
+    assert not ep.collision and np.all(fallback[flagged])
+    last = int(np.flatnonzero(flagged)[-1])
+    assert fallback[last:last + 10].tolist() == [True] * 10 and not fallback[last + 10]
 
 
 class Flicker:
@@ -213,7 +241,7 @@ def test_run_suite_records_pipeline_facts():
 
     def make(env):
         return NavigationPipeline(StraightPlanner(), GoStraight(), detector=NearPed(),
-                                  fallback=SFMController.for_env(env))
+                                  fallback=SFMController.for_env(env), hysteresis=plain())
 
     rows = px.run_suite(make, suite, env_kwargs=env_kwargs)
     assert [r["extrapolated"] for r in rows] == [True, False]
@@ -264,10 +292,13 @@ class NaNDetector:
 
 def test_nan_scores_hand_over_and_uncalibrated_detectors_are_refused():
     env = SocialNavEnv(max_steps=5)
-    pipe = NavigationPipeline(StraightPlanner(), GoStraight(), detector=NaNDetector(),
-                              fallback=SFMController.for_env(env))
-    rollout(env, pipe, corridor(), max_steps=5)
-    assert pipe.log.fallback_steps == 5
+    for hysteresis in (None, Hysteresis(1.0, 1.0, 1)):  # the default and a plain threshold
+        pipe = NavigationPipeline(StraightPlanner(), GoStraight(), detector=NaNDetector(),
+                                  fallback=SFMController.for_env(env), hysteresis=hysteresis)
+        rollout(env, pipe, corridor(), max_steps=5)
+        assert pipe.log.fallback_steps == 5
+        # the fallback drives from the first step: one hand-over, at step 0
+        assert pipe.log.switches == 1 and pipe.arbiter.switch_steps == [0]
 
     class Uncalibrated(NearPed):
         threshold = float("inf")

@@ -20,6 +20,7 @@ import pytest
 from lfdbook.chapters import pipeline as px
 from lfdbook.nav import failure, scenarios
 from lfdbook.nav import local_controller as lc
+from lfdbook.nav.arbiter import Hysteresis
 from lfdbook.nav.learning import sfm_demonstrations
 from lfdbook.nav.pipeline import NavigationPipeline
 from lfdbook.nav.sfm import SFMController
@@ -44,7 +45,7 @@ def figure_3_15_reduced():
             return NavigationPipeline(
                 StraightPlanner(), lc.LocalCNPController.for_env(env, model), detector=rnd,
                 fallback=SFMController.for_env(env),
-                hysteresis=failure.Hysteresis(rnd.threshold, rnd.threshold / 2, 10),
+                hysteresis=Hysteresis(rnd.threshold, rnd.threshold / 2, 10),
                 monitor_only=monitor_only)
         return make
 

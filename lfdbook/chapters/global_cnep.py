@@ -50,6 +50,8 @@ import torch
 
 from lfdbook.data.demonstrations import Demonstrations
 from lfdbook.evaluation.stats import mcnemar_exact, paired_wilcoxon
+from lfdbook.models.cnep import CNEP
+from lfdbook.nav import frames
 from lfdbook.nav import global_controller as gc
 from lfdbook.nav.demonstrations import global_context
 from lfdbook.nav.learning import cached_model
@@ -117,7 +119,9 @@ for _p in GLOBAL_CNEP_PROFILES.values():
 # ---------------------------------------------------------------------------------------------
 
 def _rotation(start, goal) -> np.ndarray:
-    return gc._rotations(start[None], goal[None])[0]
+    """The task's rotation as the planners compute it (the batch form of
+    :func:`lfdbook.nav.frames.rotation`, whose norm is ``numpy.hypot``)."""
+    return frames.rotation(start[None], goal[None])[0]
 
 
 def _check_side(side) -> int:
@@ -159,7 +163,7 @@ def detour_path(start, goal, ped_pos, side: int, *, clearance: float = 1.15,
     n_steps = check_positive_int("n_steps", n_steps, minimum=2)
     rot = _rotation(start, goal)
     length = float(np.linalg.norm(goal - start))
-    local = (peds - start) @ rot.T  # (P, 2) egocentric
+    local = frames.to_frame(peds, start, rot)  # (P, 2) egocentric
     x = np.linspace(0.0, length, 600)
     inside = (local[:, 0] > 0.0) & (local[:, 0] < length)
     hw = np.minimum(h, np.minimum(local[:, 0], length - local[:, 0])).clip(min=1e-6)
@@ -180,7 +184,7 @@ def detour_path(start, goal, ped_pos, side: int, *, clearance: float = 1.15,
     arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
     grid = np.linspace(0.0, arc[-1], n_steps)
     pts = np.stack([np.interp(grid, arc, pts[:, 0]), np.interp(grid, arc, pts[:, 1])], -1)
-    return pts @ rot + start
+    return frames.from_frame(pts, start, rot)
 
 
 @dataclass
@@ -244,8 +248,7 @@ def bimodal_demonstrations(n: int = 1500, seed: int = 0, *, n_steps: int = gc.N_
     shown = modes[np.arange(n), (side > 0).astype(int)]
     starts = np.stack([sc.start for sc in scenes])
     goals = np.stack([sc.goal for sc in scenes])
-    rot = gc._rotations(starts, goals)
-    Y = np.einsum("bij,bnj->bni", rot, shown - starts[:, None, :])
+    Y = frames.to_frame(shown, starts, frames.rotation(starts, goals))
     ctx = np.stack([global_context(sc.start, sc.goal, sc.ped_pos, k_peds=k_peds,
                                    frame="egocentric") for sc in scenes])
     return BimodalSet(scenes, side, modes, Demonstrations(Y, np.linspace(0, 1, n_steps), ctx))
@@ -292,7 +295,7 @@ def passing_side(paths, suite) -> tuple[np.ndarray, np.ndarray]:
             continue
         ctx = global_context(sc.start, sc.goal, sc.ped_pos, k_peds=1, frame="egocentric")
         ped = ctx[4:6]  # the first slot: nearest to the segment
-        local = (p - sc.start) @ _rotation(sc.start, sc.goal).T
+        local = frames.to_frame(p, sc.start, _rotation(sc.start, sc.goal))
         k = int(np.argmin(np.linalg.norm(local - ped, axis=1)))
         gap[i] = local[k, 1] - ped[1]
         side[i] = 1 if gap[i] > 0 else -1
@@ -366,7 +369,6 @@ def paired_tests(a: Mapping[str, np.ndarray], b: Mapping[str, np.ndarray]) -> di
 # ---------------------------------------------------------------------------------------------
 
 def _build(kind: str, n_experts: int, d_gamma: int, sizes: dict):
-    from lfdbook.models.cnep import CNEP
     from lfdbook.models.cnp import CNMP
 
     if kind == "cnp":
@@ -472,18 +474,12 @@ def train_global_model(demos: Demonstrations, *, kind: str, n_experts: int = 2,
     return model.eval()
 
 
-def _helper(k_peds: int) -> gc.GlobalPlanner:
-    """A bare ``GlobalPlanner`` lending its input checks, context and frame maps."""
-    helper = gc.GlobalPlanner.__new__(gc.GlobalPlanner)
-    helper.k_peds, helper.frame = k_peds, gc.FRAME
-    return helper
-
-
-def _predict(model, helper, t, starts, goals, ped_pos, hint=None):
+def _predict(model, frame: gc.PlanningFrame, t, starts, goals, ped_pos, hint=None):
     """Every expert's mean (B, K, T, 2) in world coordinates and the gate (B, K); K = 1 and
     a gate of ones for a CNP.  Observations: the start (t = 0), the goal (t = 1) and, with
-    ``hint = (hint_t (B,), hint_xy (B, 2))``, one more world point at time ``hint_t``."""
-    starts, goals, rot, ctx = helper._inputs(starts, goals, ped_pos)
+    ``hint = (hint_t (B,), hint_xy (B, 2))``, one more world point at time ``hint_t``;
+    ``frame`` (the planner) checks the tasks, builds the contexts and maps the frames."""
+    starts, goals, rot, ctx = frame.inputs(starts, goals, ped_pos)
     b = starts.shape[0]
     pts, obs_t = np.stack([starts, goals], axis=1), np.tile([0.0, 1.0], (b, 1))
     if hint is not None:
@@ -495,39 +491,37 @@ def _predict(model, helper, t, starts, goals, ped_pos, hint=None):
             raise ValueError("hint times must lie in [0, 1]")
         pts = np.concatenate([pts, hint_xy[:, None]], axis=1)
         obs_t = np.concatenate([obs_t, hint_t[:, None]], axis=1)
-    obs_y = helper._to_frame(pts, starts, rot)
-    with torch.no_grad():
-        o_t, o_y, mask, q_t, og, qg, _ = model._prepare(obs_t, obs_y, np.tile(t, (b, 1)), ctx,
-                                                        None, None, None)
-        out = model(o_t, o_y, mask, q_t, og, qg)
-    if len(out) == 3:
-        mean, gate = out[0], out[2].numpy().astype(np.float64)
+    obs_y = frame.to_frame(pts, starts, rot)
+    query_t = np.tile(t, (b, 1))
+    if isinstance(model, CNEP):
+        pred = model.predict_experts(obs_t, obs_y, query_t, context=ctx)
+        mean, gate = pred.mean, pred.gate
     else:
-        mean, gate = out[0].unsqueeze(1), np.ones((b, 1))
+        mean = model.predict(obs_t, obs_y, query_t, context=ctx).mean[:, None]
+        gate = np.ones((b, 1))
     k = mean.shape[1]
-    mean = mean.numpy().astype(np.float64).reshape(b * k, len(t), 2)
+    mean = mean.reshape(b * k, len(t), 2)
     rep = np.repeat(np.arange(b), k)
-    return helper._from_frame(mean, starts[rep], rot[rep]).reshape(b, k, len(t), 2), gate
+    return frame.from_frame(mean, starts[rep], rot[rep]).reshape(b, k, len(t), 2), gate
 
 
-class CNEPPlanner:
+class CNEPPlanner(gc.PlanningFrame):
     """A trained global CNEP that plans in world coordinates, as ``GlobalPlanner`` a CNP.
 
     The scene becomes the context of :func:`lfdbook.nav.demonstrations.global_context` in the
-    egocentric frame; the CNEP is conditioned on the start (t = 0) and the goal (t = 1) and
-    queried on ``n_steps`` times.  :meth:`plan_batch` returns the winner-take-all plan (the
-    expert of largest gate probability answers alone); :meth:`experts` every expert's plan and
-    the gate.
+    egocentric frame (the input checks, context and frame maps are
+    :class:`lfdbook.nav.global_controller.PlanningFrame`'s); the CNEP is conditioned on the
+    start (t = 0) and the goal (t = 1) and queried on ``n_steps`` times.  :meth:`plan_batch`
+    returns the winner-take-all plan (the expert of largest gate probability answers alone);
+    :meth:`experts` every expert's plan and the gate.
     """
 
     def __init__(self, model, *, k_peds: int = gc.K_PEDS, n_steps: int = gc.N_STEPS,
                  name: str = "CNEP"):
-        from lfdbook.models.cnep import CNEP
-
         if not isinstance(model, CNEP):
             raise TypeError(f"model must be a lfdbook.models.cnep.CNEP, got {type(model).__name__}")
         self.model = model.eval()
-        self.k_peds = check_positive_int("k_peds", k_peds)
+        super().__init__(frame=gc.FRAME, k_peds=k_peds)
         self.n_steps = check_positive_int("n_steps", n_steps, minimum=2)
         if model.d_gamma != 4 + 3 * self.k_peds:
             raise ValueError(f"model takes {model.d_gamma} context values, but k_peds="
@@ -536,7 +530,6 @@ class CNEPPlanner:
             raise ValueError(f"name must be a non-empty string, got {name!r}")
         self.name = name
         self.t = np.linspace(0.0, 1.0, self.n_steps)
-        self._helper = _helper(self.k_peds)
 
     def __repr__(self) -> str:
         return (f"CNEPPlanner({self.name!r}, n_experts={self.model.n_experts}, "
@@ -548,7 +541,7 @@ class CNEPPlanner:
         ``starts``, ``goals`` (B, 2); ``ped_pos`` a list of B (P_i, 2) arrays; ``hint``
         optionally ``(times (B,), world points (B, 2))``, one more observation per task.
         """
-        return _predict(self.model, self._helper, self.t, starts, goals, ped_pos, hint)
+        return _predict(self.model, self, self.t, starts, goals, ped_pos, hint)
 
     def plan_batch(self, starts, goals, ped_pos, hint=None) -> tuple[np.ndarray, np.ndarray]:
         """Winner-take-all plans (B, n_steps, 2) and the chosen expert (B,)."""
@@ -583,7 +576,7 @@ def side_hint(suite, side, *, clearance: float = 1.25, half_width: float = 2.0, 
                 else detour_path(sc.start, sc.goal, sc.ped_pos, int(side[i]),
                                  clearance=clearance, half_width=half_width))
         ctx = global_context(sc.start, sc.goal, sc.ped_pos, k_peds=1, frame="egocentric")
-        ped = ctx[4:6] @ _rotation(sc.start, sc.goal) + sc.start
+        ped = frames.from_frame(ctx[4:6], sc.start, _rotation(sc.start, sc.goal))
         k = int(np.argmin(np.linalg.norm(path - ped, axis=1)))
         times[i], points[i] = k / (len(path) - 1), path[k]
     return times, points

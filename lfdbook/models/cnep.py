@@ -245,17 +245,40 @@ class CNEP(ConditionalCore):
         """As :meth:`lfdbook.models.cnp.CNMP.predict`, plus the gate and the chosen expert."""
         if mode not in ("wta", "moe"):
             raise ValueError(f"mode must be 'wta' or 'moe', got {mode!r}")
+        mean, std, gate, single = self._conditioned(obs_t, obs_y, query_t, context, obs_context,
+                                                    query_context, obs_mask)
+        m, s = self.select(mean, std, gate, mode)
+        return self._prediction(m, s, gate, single)
+
+    @torch.no_grad()
+    def predict_experts(self, obs_t, obs_y, query_t, context=None, *, obs_context=None,
+                        query_context=None, obs_mask=None) -> Prediction:
+        """Every expert's prediction, not only the chosen one.
+
+        Arguments as :meth:`predict`.  The returned ``mean`` and ``std`` hold all ``K``
+        experts: ``(K, M, d_y)`` for one trajectory, ``(B, K, M, d_y)`` for a batch; ``gate``
+        and ``expert`` (the argmax) as :meth:`predict`.
+        """
+        mean, std, gate, single = self._conditioned(obs_t, obs_y, query_t, context, obs_context,
+                                                    query_context, obs_mask)
+        return self._prediction(mean, std, gate, single)
+
+    def _conditioned(self, obs_t, obs_y, query_t, context, obs_context, query_context,
+                     obs_mask):
+        """Every expert's mean and std and the gate (tensors) in eval mode, and ``single``."""
         was_training = self.training
         self.eval()
         try:
             obs_t, obs_y, mask, query_t, og, qg, single = self._prepare(
                 obs_t, obs_y, query_t, context, obs_context, query_context, obs_mask)
             mean, std, gate = self(obs_t, obs_y, mask, query_t, og, qg)
-            m, s = self.select(mean, std, gate, mode)
         finally:
             self.train(was_training)
+        return mean, std, gate, single
+
+    def _prediction(self, mean, std, gate, single: bool) -> Prediction:
         expert = gate.argmax(dim=1).numpy()
-        return Prediction(self._to_numpy(m, single), self._to_numpy(s, single),
+        return Prediction(self._to_numpy(mean, single), self._to_numpy(std, single),
                           gate=self._to_numpy(gate, single),
                           expert=int(expert[0]) if single else expert)
 

@@ -36,6 +36,7 @@ from typing import NamedTuple
 import numpy as np
 
 from lfdbook.data.demonstrations import Demonstrations
+from lfdbook.nav import frames
 from lfdbook.nav.sfm import ROBOT_SFM, SFMController, SFMParams
 from lfdbook.nav.world import (
     OBS_PED_FIELDS,
@@ -445,23 +446,14 @@ def _frame(frame: str) -> str:
     return frame
 
 
-def _rotation(start: np.ndarray, goal: np.ndarray) -> np.ndarray:
-    """The 2x2 rotation that turns ``goal - start`` onto +x."""
-    d = goal - start
-    norm = math.hypot(d[0], d[1])
-    if norm < 1e-12:
-        raise ValueError("start and goal coincide: the egocentric frame is undefined")
-    c, s = d[0] / norm, d[1] / norm
-    return np.array([[c, s], [-s, c]])
-
-
 def to_global_frame(points, start, goal, frame: str = "start", *, vectors: bool = False
                     ) -> np.ndarray:
     """Express world points (..., 2) in the frame of the global dataset.
 
     ``"start"``: origin at the robot's start, world axes; ``"egocentric"``: origin at the start,
-    +x towards the goal (+y to its left); ``"world"``: unchanged.  With ``vectors=True`` the
-    input is directions or velocities (rotated, not shifted).
+    +x towards the goal (+y to its left; :func:`lfdbook.nav.frames.to_frame`); ``"world"``:
+    unchanged.  With ``vectors=True`` the input is directions or velocities (rotated, not
+    shifted).
     """
     frame = _frame(frame)
     p = np.asarray(points, dtype=np.float64)
@@ -469,10 +461,9 @@ def to_global_frame(points, start, goal, frame: str = "start", *, vectors: bool 
     goal = as_array("goal", goal, ndim=1, last_dim=2)
     if frame == "world":
         return p.copy()
-    out = p if vectors else p - start
     if frame == "egocentric":
-        out = out @ _rotation(start, goal).T
-    return np.array(out)
+        return np.array(frames.to_frame(p, start, frames.rotation(start, goal), vectors=vectors))
+    return np.array(p if vectors else p - start)
 
 
 def from_global_frame(points, start, goal, frame: str = "start", *, vectors: bool = False
@@ -484,8 +475,10 @@ def from_global_frame(points, start, goal, frame: str = "start", *, vectors: boo
     goal = as_array("goal", goal, ndim=1, last_dim=2)
     if frame == "world":
         return p.copy()
-    out = p @ _rotation(start, goal) if frame == "egocentric" else p
-    return np.array(out if vectors else out + start)
+    if frame == "egocentric":
+        return np.array(frames.from_frame(p, start, frames.rotation(start, goal),
+                                          vectors=vectors))
+    return np.array(p if vectors else p + start)
 
 
 def global_context_layout(k_peds: int = 5, include_ped_velocity: bool = False

@@ -22,8 +22,8 @@ inputs look familiar again.  This module provides
 * :func:`roc_auc` and :func:`roc_curve` to measure detection quality, and the OOD evaluation
   sets of the book (:func:`held_out_rows`, :func:`close_pedestrian_rows`,
   :func:`far_goal_rows`, :func:`cluttered_rows`);
-* :class:`Hysteresis` and :class:`SafeController`, the arbitration between the learned controller
-  and the fallback.
+* :class:`SafeController`, the learned controller watched by a detector with the fallback at
+  hand; the hand-over itself (hysteresis, switch counting) is :mod:`lfdbook.nav.arbiter`'s.
 
 Input rows
     A row is ``[goal_dx, goal_dy, ped_dx, ped_dy, ped_mask]`` (:data:`ROW_FIELDS`), the layout of
@@ -79,6 +79,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from lfdbook.nav.arbiter import Arbiter
 from lfdbook.nav.local_controller import (
     D_X,
     SENSOR_RANGE,  # re-exported: the detectors watch the local controller's rows
@@ -99,7 +100,6 @@ __all__ = [
     "SENSOR_RANGE",
     "Detector",
     "GANDetector",
-    "Hysteresis",
     "RNDDetector",
     "SafeController",
     "StraightLineController",
@@ -909,63 +909,12 @@ def cluttered_rows(controller, scenarios, *, radius: float = THESIS_ZONES[0],
 # arbitration (thesis Section 3.2.4)
 # ---------------------------------------------------------------------------------------------
 
-class Hysteresis:
-    """Two-threshold switch with a hold time: when the fallback takes over and gives back.
-
-    Parameters
-    ----------
-    on
-        The fallback becomes active as soon as a score exceeds ``on``.
-    off
-        While active, the fallback is released only after ``hold_steps`` consecutive scores
-        below ``off`` (``off <= on``); any score at or above ``off`` restarts the count.
-    hold_steps
-        Consecutive calm steps before release (at 10 Hz, 10 steps = 1 s).
-
-    A NaN score counts as out of distribution (above ``on``).  :meth:`update` returns True
-    while the fallback is active.
-    """
-
-    def __init__(self, on: float, off: float, hold_steps: int = 10):
-        for name, v in (("on", on), ("off", off)):
-            if isinstance(v, bool) or not isinstance(v, numbers.Real) or math.isnan(v):
-                raise TypeError(f"{name} must be a number, got {v!r}")
-        if off > on:
-            raise ValueError(f"off must not exceed on, got on={on}, off={off}")
-        self.on, self.off = float(on), float(off)
-        self.hold_steps = check_positive_int("hold_steps", hold_steps)
-        self.reset()
-
-    def reset(self) -> None:
-        """Back to the primary controller."""
-        self.active = False
-        self._calm = 0
-
-    def update(self, score: float) -> bool:
-        """Feed one score; True while the fallback should drive."""
-        s = float(score)
-        if math.isnan(s):
-            s = math.inf
-        if not self.active:
-            if s > self.on:
-                self.active, self._calm = True, 0
-        elif s < self.off:
-            self._calm += 1
-            if self._calm >= self.hold_steps:
-                self.active, self._calm = False, 0
-        else:
-            self._calm = 0
-        return self.active
-
-    def __repr__(self) -> str:
-        return f"Hysteresis(on={self.on:.4g}, off={self.off:.4g}, hold_steps={self.hold_steps})"
-
-
 class SafeController:
     """The learned controller watched by a detector, with a fallback (thesis 3.2.3-3.2.4).
 
-    Each step the input row ``features(obs)`` is scored by ``detector``; :class:`Hysteresis`
-    decides whether ``fallback`` (the Hand-Crafted Reactive Controller, e.g.
+    Each step the input row ``features(obs)`` is scored by ``detector``; an
+    :class:`~lfdbook.nav.arbiter.Arbiter` (the one of the navigation pipeline) decides whether
+    ``fallback`` (the Hand-Crafted Reactive Controller, e.g.
     :class:`lfdbook.nav.sfm.SFMController`) or ``primary`` (the Data-Driven Local Controller)
     computes the action.  Only the acting controller is called.
 
@@ -976,21 +925,23 @@ class SafeController:
     detector
         Anything with ``score(row) -> float`` and a ``threshold`` (a :class:`Detector`).
     hysteresis
-        Default ``Hysteresis(on=threshold, off=threshold / 2, hold_steps=10)`` (``off =
-        threshold`` when the threshold is not positive), the book's setting: release after 1 s
-        at 10 Hz with scores below half the threshold.
+        Default :func:`lfdbook.nav.arbiter.default_hysteresis` of the threshold:
+        ``Hysteresis(on=threshold, off=threshold / 2, hold_steps=10)`` (``off = threshold``
+        when the threshold is not positive), the book's setting: release after 1 s at 10 Hz
+        with scores below half the threshold.  Any object with ``update(score) -> bool``.
     features
         ``obs -> (5,) row``; default ``primary.features`` if the primary has one, otherwise
         :func:`row_from_observation` (goal and nearest pedestrian of the observation).
 
     Attributes
     ----------
-    log
-        One ``(score, fallback_active)`` pair per step since :meth:`reset`; :attr:`scores`,
-        :attr:`active` and :attr:`fallback_steps` summarise it.
+    arbiter
+        The :class:`~lfdbook.nav.arbiter.Arbiter` and its record since :meth:`reset`;
+        :attr:`log`, :attr:`scores`, :attr:`active`, :attr:`fallback_steps` and
+        :attr:`switches` summarise it.
     """
 
-    def __init__(self, primary, fallback, detector, *, hysteresis: Hysteresis | None = None,
+    def __init__(self, primary, fallback, detector, *, hysteresis=None,
                  features: Callable | None = None):
         for name, c in (("primary", primary), ("fallback", fallback)):
             if not callable(c):
@@ -999,11 +950,7 @@ class SafeController:
         if not callable(getattr(detector, "score", None)) or not hasattr(detector, "threshold"):
             raise TypeError(f"detector must have score(rows) and threshold, got "
                             f"{type(detector).__name__}")
-        if hysteresis is None:
-            on = float(detector.threshold)
-            hysteresis = Hysteresis(on, on / 2 if on > 0 else on, hold_steps=10)
-        if not isinstance(hysteresis, Hysteresis):
-            raise TypeError(f"hysteresis must be a Hysteresis, got {type(hysteresis).__name__}")
+        self.arbiter = Arbiter(detector, hysteresis)
         if features is None:
             features = getattr(primary, "features", None)
             features = features if callable(features) else row_from_observation
@@ -1011,40 +958,46 @@ class SafeController:
             raise TypeError(f"features must be callable obs -> row, got "
                             f"{type(features).__name__}")
         self.primary, self.fallback, self.detector = primary, fallback, detector
-        self.hysteresis, self.features = hysteresis, features
-        self.log: list[tuple[float, bool]] = []
+        self.features = features
+
+    @property
+    def hysteresis(self):
+        """The arbiter's switch (a :class:`~lfdbook.nav.arbiter.Hysteresis` by default)."""
+        return self.arbiter.hysteresis
 
     def reset(self) -> None:
-        """New episode: clear the log and the switch, reset both controllers."""
-        self.log = []
-        self.hysteresis.reset()
+        """New episode: clear the record and the switch, reset both controllers."""
+        self.arbiter.reset()
         for c in (self.primary, self.fallback):
             if callable(getattr(c, "reset", None)):
                 c.reset()
 
     def __call__(self, obs, info):
-        score = float(self.detector.score(self.features(obs)))
-        active = self.hysteresis.update(score)
-        self.log.append((score, active))
+        active = self.arbiter.decide(self.features(obs))
         return (self.fallback if active else self.primary)(obs, info)
+
+    @property
+    def log(self) -> list[tuple[float, bool]]:
+        """One ``(score, fallback_active)`` pair per step since :meth:`reset`."""
+        return list(zip(self.arbiter.scores, self.arbiter.fallback, strict=True))
 
     @property
     def scores(self) -> np.ndarray:
         """(steps,) detector score of every step."""
-        return np.array([s for s, _ in self.log])
+        return np.array(self.arbiter.scores)
 
     @property
     def active(self) -> np.ndarray:
         """(steps,) True where the fallback drove."""
-        return np.array([a for _, a in self.log], dtype=bool)
+        return np.array(self.arbiter.fallback, dtype=bool)
 
     @property
     def fallback_steps(self) -> int:
         """Steps the fallback drove since :meth:`reset`."""
-        return int(sum(a for _, a in self.log))
+        return self.arbiter.fallback_steps
 
     @property
     def switches(self) -> int:
-        """How many times control changed hands since :meth:`reset`."""
-        a = self.active
-        return int(np.count_nonzero(a[1:] != a[:-1]) + (a[0] if a.size else 0))
+        """How many times control changed hands since :meth:`reset`
+        (:func:`lfdbook.nav.arbiter.count_switches`)."""
+        return self.arbiter.switches

@@ -58,7 +58,7 @@ import torch
 from lfdbook.data.demonstrations import Demonstrations
 from lfdbook.evaluation import stats
 from lfdbook.models.cnp import CNMP, FFNN
-from lfdbook.nav import metrics
+from lfdbook.nav import frames, metrics
 from lfdbook.nav.demonstrations import GLOBAL_FRAMES, global_context, global_dataset
 from lfdbook.nav.learning import cached_model, sfm_demonstrations
 from lfdbook.nav.scenarios import NOMINAL_ROBOT_SPEED
@@ -76,6 +76,7 @@ __all__ = [
     "THROUGH_PED_DISTANCE",
     "GlobalPlan",
     "GlobalPlanner",
+    "PlanningFrame",
     "demonstrator_plans",
     "figure_3_9",
     "train_cnp_variant",
@@ -308,18 +309,83 @@ class GlobalPlan:
     t: np.ndarray
 
 
-def _rotations(starts: np.ndarray, goals: np.ndarray) -> np.ndarray:
-    """(B, 2, 2) rotations turning ``goal - start`` onto +x (as demonstrations._rotation)."""
-    d = goals - starts
-    norm = np.hypot(d[:, 0], d[:, 1])
-    if np.any(norm < 1e-12):
-        raise ValueError("starts and goals coincide for some task: the egocentric frame is "
-                         "undefined")
-    c, s = d[:, 0] / norm, d[:, 1] / norm
-    return np.stack([np.stack([c, s], -1), np.stack([-s, c], -1)], axis=1)
+class PlanningFrame:
+    """The plumbing around a global planner's network: tasks in, scene context, frame maps.
+
+    A global planner takes a batch of tasks in world coordinates, gives its network each task's
+    scene context (:func:`lfdbook.nav.demonstrations.global_context`) and points in the frame
+    of its training set, and returns plans in world coordinates.  :class:`GlobalPlanner` (a CNP
+    or an FFNN) and :class:`lfdbook.chapters.global_cnep.CNEPPlanner` (a CNEP) share this part.
+
+    Parameters
+    ----------
+    frame
+        ``"egocentric"`` (origin at the start, +x towards the goal, :mod:`lfdbook.nav.frames`)
+        or ``"start"`` (origin at the start, world axes): the frame of the training set.
+    k_peds
+        Pedestrian slots of the context.
+    """
+
+    def __init__(self, *, frame: str = FRAME, k_peds: int = K_PEDS):
+        self.frame = _frame(frame)
+        self.k_peds = check_positive_int("k_peds", k_peds)
+
+    def inputs(self, starts, goals, ped_pos
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Checked tasks, their rotations and their contexts.
+
+        Parameters
+        ----------
+        starts, goals
+            (B, 2) world coordinates.
+        ped_pos
+            A list of B arrays (P_i, 2) of standing pedestrians (P_i may be 0).
+
+        Returns
+        -------
+        starts, goals, rot, ctx
+            ``starts`` and ``goals`` (B, 2) as float arrays, ``rot`` (B, 2, 2) from
+            :func:`lfdbook.nav.frames.rotation` and ``ctx`` (B, 4 + 3 k_peds) in :attr:`frame`.
+        """
+        starts = as_array("starts", starts, ndim=2, last_dim=2)
+        goals = as_array("goals", goals, ndim=2, last_dim=2)
+        if goals.shape != starts.shape:
+            raise ValueError(f"goals must have shape {starts.shape} (as starts), got "
+                             f"{goals.shape}")
+        if starts.shape[0] == 0:
+            raise ValueError("starts is empty: give at least one task")
+        if isinstance(ped_pos, np.ndarray) or not isinstance(ped_pos, Sequence):
+            raise TypeError("ped_pos must be a list with one (P_i, 2) array per task, got "
+                            f"{type(ped_pos).__name__}")
+        if len(ped_pos) != starts.shape[0]:
+            raise ValueError(f"ped_pos must hold {starts.shape[0]} arrays (one per task), got "
+                             f"{len(ped_pos)}")
+        rot = frames.rotation(starts, goals)
+        ctx = np.stack([global_context(s, g, p, k_peds=self.k_peds, frame=self.frame)
+                        for s, g, p in zip(starts, goals, ped_pos, strict=True)])
+        return starts, goals, rot, ctx
+
+    def to_frame(self, pts, starts, rot) -> np.ndarray:
+        """World points (B, N, 2) in each task's frame (``rot`` is ignored in the start frame)."""
+        if self.frame == "egocentric":
+            return frames.to_frame(pts, starts, rot)
+        return pts - starts[:, None, :]
+
+    def from_frame(self, pts, starts, rot) -> np.ndarray:
+        """Points (B, N, 2) of each task's frame back in world coordinates."""
+        if self.frame == "egocentric":
+            return frames.from_frame(pts, starts, rot)
+        return pts + starts[:, None, :]
+
+    def std_from_frame(self, std, rot) -> np.ndarray:
+        """Per-axis std (B, N, 2) of the frame as world-axis marginals
+        (:func:`lfdbook.nav.frames.std_from_frame`; a copy in the start frame)."""
+        if self.frame == "egocentric":
+            return frames.std_from_frame(std, rot)
+        return std.copy()
 
 
-class GlobalPlanner:
+class GlobalPlanner(PlanningFrame):
     """A trained global controller that plans in world coordinates (thesis Section 3.2.1.2).
 
     Parameters
@@ -353,8 +419,7 @@ class GlobalPlanner:
                             f"{type(model).__name__}")
         self.model = model.eval()
         self.kind = kind
-        self.frame = _frame(frame)
-        self.k_peds = check_positive_int("k_peds", k_peds)
+        super().__init__(frame=frame, k_peds=k_peds)
         self.n_steps = check_positive_int("n_steps", n_steps, minimum=2)
         self.d_gamma = 4 + 3 * self.k_peds
         got = model.d_gamma if kind == "cnp" else model.d_in - 1
@@ -367,33 +432,6 @@ class GlobalPlanner:
     def __repr__(self) -> str:
         return (f"GlobalPlanner({self.name!r}, kind={self.kind!r}, frame={self.frame!r}, "
                 f"k_peds={self.k_peds}, n_steps={self.n_steps})")
-
-    def _inputs(self, starts, goals, ped_pos):
-        starts = as_array("starts", starts, ndim=2, last_dim=2)
-        goals = as_array("goals", goals, ndim=2, last_dim=2)
-        if goals.shape != starts.shape:
-            raise ValueError(f"goals must have shape {starts.shape} (as starts), got "
-                             f"{goals.shape}")
-        if starts.shape[0] == 0:
-            raise ValueError("starts is empty: give at least one task")
-        if isinstance(ped_pos, np.ndarray) or not isinstance(ped_pos, Sequence):
-            raise TypeError("ped_pos must be a list with one (P_i, 2) array per task, got "
-                            f"{type(ped_pos).__name__}")
-        if len(ped_pos) != starts.shape[0]:
-            raise ValueError(f"ped_pos must hold {starts.shape[0]} arrays (one per task), got "
-                             f"{len(ped_pos)}")
-        rot = _rotations(starts, goals)
-        ctx = np.stack([global_context(s, g, p, k_peds=self.k_peds, frame=self.frame)
-                        for s, g, p in zip(starts, goals, ped_pos, strict=True)])
-        return starts, goals, rot, ctx
-
-    def _to_frame(self, pts, starts, rot):
-        out = pts - starts[:, None, :]
-        return np.einsum("bij,bnj->bni", rot, out) if self.frame == "egocentric" else out
-
-    def _from_frame(self, pts, starts, rot):
-        out = np.einsum("bji,bnj->bni", rot, pts) if self.frame == "egocentric" else pts
-        return out + starts[:, None, :]
 
     def plan_batch(self, starts, goals, ped_pos) -> tuple[np.ndarray, np.ndarray | None]:
         """Plans for ``B`` tasks in one forward pass.
@@ -410,25 +448,19 @@ class GlobalPlanner:
         means, stds
             (B, n_steps, 2) world coordinates; ``stds`` is ``None`` for the FFNN.
         """
-        starts, goals, rot, ctx = self._inputs(starts, goals, ped_pos)
+        starts, goals, rot, ctx = self.inputs(starts, goals, ped_pos)
         b = starts.shape[0]
         if self.kind == "cnp":
             ends = np.stack([starts, goals], axis=1)  # (B, 2, 2): t = 0 and t = 1
-            obs_y = self._to_frame(ends, starts, rot)
+            obs_y = self.to_frame(ends, starts, rot)
             obs_t = np.tile([0.0, 1.0], (b, 1))
             pred = self.model.predict(obs_t, obs_y, np.tile(self.t, (b, 1)), context=ctx)
             mean_f, std_f = pred.mean, pred.std
-            means = self._from_frame(mean_f, starts, rot)
-            if self.frame == "egocentric":
-                # marginal std of each world axis: sqrt(sum_j R[j, i]^2 s_j^2)
-                stds = np.sqrt(np.einsum("bji,bnj->bni", rot ** 2, std_f ** 2))
-            else:
-                stds = std_f.copy()
-            return means, stds
+            return self.from_frame(mean_f, starts, rot), self.std_from_frame(std_f, rot)
         x = np.concatenate([np.broadcast_to(self.t[None, :, None], (b, self.n_steps, 1)),
                             np.broadcast_to(ctx[:, None, :], (b, self.n_steps, ctx.shape[1]))],
                            axis=-1)
-        return self._from_frame(self.model.predict(x), starts, rot), None
+        return self.from_frame(self.model.predict(x), starts, rot), None
 
     def plan(self, start, goal, ped_pos) -> GlobalPlan:
         """One plan (thesis Figure 3.4): ``start``, ``goal`` (2,), ``ped_pos`` (P, 2), P >= 0."""

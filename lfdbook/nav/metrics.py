@@ -4,9 +4,29 @@ The thesis reports ADE, PL, ATG, AA and PZIC for the local controllers (Section 
 closest distance and zone-intrusion counts and durations for the global controller and the complete
 system (Sections 3.3.1 and 3.3.4, Figures 3.9 and 3.13), and collisions and IZIC/PZIC for the
 failure-prediction and scalability studies (Sections 3.3.5 and 3.3.6, Table 3.2), but it never
-writes these metrics down as formulas.  This module fixes one definition for each, following
-``shared/design/social-nav-metrics.md``; the docstring of each function states which benchmark the
-convention matches.
+writes these metrics down as formulas, and benchmarks differ on the details (radii subtracted or
+not, signed or absolute accelerations, counts or time fractions).  This module fixes one definition
+for each; the list below summarises them and the docstring of each function states the formula
+and which benchmark the convention matches.
+
+* success: within the goal radius before the time limit, no collision (CrowdNav, SocNavBench);
+* collisions: entries into ``||p_t - q_it|| - r_robot - r_ped < 0`` (CrowdNav, HuNavSim);
+* path length (PL): ``sum_t ||p_{t+1} - p_t||``, and PL over the start-goal distance
+  (SocNavBench, arena-rosnav, SEAN);
+* time to goal (ATG): the time of the first sample inside the goal radius, averaged over the
+  successful runs (CrowdNav, HuNavSim);
+* average acceleration (AA): ``mean_t ||v_{t+1} - v_t|| / dt``, a magnitude, and the signed mean
+  as well (the thesis' negative AA suggests it used one) (SocNavBench);
+* average jerk: ``mean_t ||a_{t+1} - a_t|| / dt`` (SocNavBench, SEAN);
+* ADE: ``mean_t ||p_t - s_t||`` with ``s`` the straight start-goal line at the same progress, or a
+  demonstration where one exists (thesis Section 3.3.3);
+* closest distance: ``min_{t,i} ||p_t - q_it||``, centre to centre (SocNavBench);
+* IZIC and PZIC: entries (rising edges) into ``d_t < R`` for the intimate and the personal radius
+  (SEAN, HuNavSim);
+* intrusion duration: ``sum_t 1[d_t < R] dt`` per zone (SEAN's time in personal space).
+
+The zone radii are parameters: the thesis' 0.5 / 1.0 m (:data:`THESIS_ZONES`, the default) or
+Hall's 0.45 / 1.2 m (:data:`HALL_ZONES`).
 
 Conventions used throughout
 ---------------------------

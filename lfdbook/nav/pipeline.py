@@ -15,8 +15,9 @@ in the world's controller protocol (``controller(obs, info) -> action``, ``reset
    the robot is within ``reach_radius`` of it, or when a later via point is already closer.
 4. **Failure prediction and fallback** (Sections 3.2.3, 3.2.4): an out-of-distribution detector
    (e.g. RND, :mod:`lfdbook.nav.failure`) scores the local controller's input row at every step;
-   a hysteresis decides when the Social Force Model fallback drives instead, so that control does
-   not chatter between the two near the threshold.
+   an :class:`~lfdbook.nav.arbiter.Arbiter` (the one :class:`lfdbook.nav.failure.SafeController`
+   uses) decides with a hysteresis when the Social Force Model fallback drives instead, so that
+   control does not chatter between the two near the threshold.
 
 Replanning ("the global controller can be called again", Section 3.2): the pipeline calls the
 planner again when the robot has made no progress towards its via point for ``stall_time``
@@ -39,6 +40,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from lfdbook.nav.arbiter import Arbiter, count_switches
 from lfdbook.validation import check_positive_float, check_positive_int
 
 __all__ = ["NavigationPipeline", "PipelineLog", "via_points"]
@@ -106,8 +108,10 @@ class PipelineLog:
 
     @property
     def switches(self) -> int:
-        """How many times control changed hands (local -> fallback or back)."""
-        return sum(a != b for a, b in zip(self.mode[:-1], self.mode[1:], strict=True))
+        """How many times control changed hands (local -> fallback or back), counted as
+        :func:`lfdbook.nav.arbiter.count_switches` does (the local controller holds control
+        before the first step)."""
+        return count_switches([m == "fallback" for m in self.mode])
 
 
 class NavigationPipeline:
@@ -122,14 +126,17 @@ class NavigationPipeline:
         ``reset()``.
     detector
         Optional out-of-distribution detector with ``score(row) -> float`` (higher = less
-        familiar) and, unless ``hysteresis`` is given, a ``threshold``.
+        familiar) and a finite ``threshold`` (needed unless ``hysteresis`` is given).
     fallback
         The hand-crafted reactive controller (e.g. :class:`lfdbook.nav.sfm.SFMController`), a
         world controller; it is given an ``info`` whose goal is the current via point.
         Required with a detector.
     hysteresis
-        Optional object with ``update(score) -> bool`` (True = fallback drives) and ``reset()``.
-        Default with a detector: fallback while ``score > detector.threshold``, no hysteresis.
+        Optional object with ``update(score) -> bool`` (True = fallback drives) and ``reset()``,
+        e.g. a :class:`lfdbook.nav.arbiter.Hysteresis`.  Default with a detector:
+        :func:`lfdbook.nav.arbiter.default_hysteresis` of its threshold (as
+        :class:`~lfdbook.nav.failure.SafeController`); ``Hysteresis(t, t, 1)`` is a plain
+        threshold ``t``.
     via_spacing, reach_radius
         [m] Via-point spacing along the plan, and how close counts as reached.
     stall_time, block_radius, replan_cooldown, max_replans
@@ -152,24 +159,20 @@ class NavigationPipeline:
         for name in ("set_goal", "features", "velocity"):
             if not callable(getattr(local, name, None)):
                 raise TypeError(f"local must have a {name}() method, got {type(local).__name__}")
-        if detector is not None and not callable(getattr(detector, "score", None)):
-            raise TypeError(f"detector must have a score(row) method, got "
-                            f"{type(detector).__name__}")
+        #: the hand-over logic (None without a detector: the local controller always drives)
+        self.arbiter = (None if detector is None
+                        else Arbiter(detector, hysteresis, monitor_only=bool(monitor_only)))
         if detector is not None and not monitor_only and fallback is None:
             raise ValueError("a detector needs a fallback controller to hand control to")
         if fallback is not None and not callable(fallback):
             raise TypeError(f"fallback must be a controller (obs, info) -> action, got "
                             f"{type(fallback).__name__}")
-        if hysteresis is not None and not callable(getattr(hysteresis, "update", None)):
-            raise TypeError("hysteresis must have an update(score) -> bool method")
-        if detector is not None and hysteresis is None and not hasattr(detector, "threshold"):
-            raise ValueError("detector has no threshold: give a hysteresis")
         if detector is not None and hasattr(detector, "threshold") and not math.isfinite(
                 float(detector.threshold)):
             raise ValueError(f"detector threshold is {detector.threshold}: calibrate the "
                              "detector first (an infinite threshold never flags anything)")
         self.planner, self.local, self.detector = planner, local, detector
-        self.fallback, self.hysteresis = fallback, hysteresis
+        self.fallback = fallback
         self.via_spacing = check_positive_float("via_spacing", via_spacing)
         self.reach_radius = check_positive_float("reach_radius", reach_radius)
         self.dt = check_positive_float("dt", dt)
@@ -192,7 +195,7 @@ class NavigationPipeline:
         self._since_progress = 0
         self._last_plan = -10**9
         self._fallback_on = False
-        for part in (self.local, self.fallback, self.hysteresis):
+        for part in (self.local, self.fallback, self.arbiter):
             if part is not None and callable(getattr(part, "reset", None)):
                 part.reset()
 
@@ -250,13 +253,9 @@ class NavigationPipeline:
         row = self.local.features(obs)
         score = math.nan
         flag = use_fallback = False
-        if self.detector is not None:
-            score = float(self.detector.score(row))
-            if self.hysteresis is not None:
-                flag = bool(self.hysteresis.update(score))
-            else:  # a NaN score counts as unfamiliar, as in the hysteresis
-                flag = not score <= float(self.detector.threshold)
-            use_fallback = flag and not self.monitor_only
+        if self.arbiter is not None:
+            use_fallback = self.arbiter.decide(row)
+            score, flag = self.arbiter.scores[-1], self.arbiter.flagged[-1]
         if use_fallback:
             aimed = dict(info)
             aimed["goal"] = target

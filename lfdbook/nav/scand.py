@@ -60,6 +60,7 @@ from pathlib import Path
 import numpy as np
 from scipy.interpolate import make_interp_spline, make_smoothing_spline
 
+from lfdbook.nav import frames
 from lfdbook.nav.demonstrations import NavEpisodes
 from lfdbook.nav.metrics import nearest_pedestrian_distance
 from lfdbook.seeding import check_seed
@@ -185,7 +186,7 @@ def egocentric(robot, peds, *, heading_time: float = 1.0, dt: float = 0.1
     if math.hypot(d[0], d[1]) < 1e-9:
         raise ValueError("the robot does not move at the start of the clip: heading undefined")
     rot = _rotation_matrix(-math.atan2(d[1], d[0]))
-    return (robot - robot[0]) @ rot.T, (peds - robot[0]) @ rot.T
+    return frames.to_frame(robot, robot[0], rot), frames.to_frame(peds, robot[0], rot)
 
 
 def _annotate_and_interpolate(rng, robot, ped, sim_dt, dt, gps_period, gps_noise, gps_smoothing,

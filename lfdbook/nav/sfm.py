@@ -45,8 +45,16 @@ from lfdbook.validation import as_array, check_positive_float
 __all__ = [
     "PEDESTRIAN_SFM",
     "ROBOT_SFM",
+    "SELF_PAD",
     "SFMController",
     "SFMParams",
+    "cap_speed",
+    "check_obstacles",
+    "check_walls",
+    "driving_acceleration",
+    "obstacle_repulsion",
+    "pair_fallback",
+    "pair_repulsion",
     "sfm_step",
     "social_forces",
 ]
@@ -54,7 +62,7 @@ __all__ = [
 #: Distances below this count as "the two centres coincide" (the direction is then undefined).
 _EPS = 1e-9
 #: Added to the self-pair distance so an agent never repels itself (exp(-huge) == 0).
-_SELF_PAD = 1e9
+SELF_PAD = 1e9
 
 
 @dataclass(frozen=True)
@@ -142,10 +150,11 @@ ROBOT_SFM = SFMParams(desired_speed=0.6, radius=DEFAULT_ROBOT_RADIUS, anticipati
 
 
 # ---------------------------------------------------------------------------------------------
-# the force kernel (no validation: the public functions and the world validate once)
+# the force kernel, shared with the world's pedestrian step (no validation: the callers,
+# sfm_step, social_forces, SFMController and lfdbook.nav.world, validate once)
 # ---------------------------------------------------------------------------------------------
 
-def _driving(pos, vel, goals, desired_speed, p: SFMParams):
+def driving_acceleration(pos, vel, goals, desired_speed, p: SFMParams):
     """Driving acceleration and the unit desired directions ``e`` (zero at the goal)."""
     to_goal = goals - pos
     gdist = np.hypot(to_goal[:, 0], to_goal[:, 1])
@@ -157,11 +166,11 @@ def _driving(pos, vel, goals, desired_speed, p: SFMParams):
     return acc, e
 
 
-def _pair_repulsion(pos, vel, e, src_pos, src_vel, radius_sum, self_pad, fallback,
+def pair_repulsion(pos, vel, e, src_pos, src_vel, radius_sum, self_pad, fallback,
                     p: SFMParams) -> np.ndarray:
     """Summed agent-agent repulsion (N, 2) from sources (S, 2); pairs are (N, S), no loops.
 
-    ``self_pad`` (N, S) is :data:`_SELF_PAD` where a source is the agent itself, else 0.
+    ``self_pad`` (N, S) is :data:`SELF_PAD` where a source is the agent itself, else 0.
     ``fallback`` (N, S, 2) gives the push direction for coinciding centres.  The x and y
     components are kept as separate (N, S) arrays: fewer, cheaper numpy calls per step.
     """
@@ -209,7 +218,7 @@ def _pair_repulsion(pos, vel, e, src_pos, src_vel, radius_sum, self_pad, fallbac
     return out
 
 
-def _obstacle_repulsion(pos, radius, obstacles, walls, p: SFMParams) -> np.ndarray:
+def obstacle_repulsion(pos, radius, obstacles, walls, p: SFMParams) -> np.ndarray:
     """Repulsion (N, 2) from circles ``obstacles`` (K, 3) and segments ``walls`` (W, 4)."""
     acc = np.zeros_like(pos)
     inv_b = 1.0 / p.obstacle_range
@@ -241,7 +250,7 @@ def _obstacle_repulsion(pos, radius, obstacles, walls, p: SFMParams) -> np.ndarr
     return acc
 
 
-def _cap_speed(vel: np.ndarray, max_speed: float) -> np.ndarray:
+def cap_speed(vel: np.ndarray, max_speed: float) -> np.ndarray:
     """Scale rows of ``vel`` in place so no speed exceeds ``max_speed``."""
     speed = np.hypot(vel[:, 0], vel[:, 1])
     vel *= (max_speed / np.maximum(speed, max_speed))[:, None]
@@ -363,12 +372,12 @@ def social_forces(pos, vel, goals, params: SFMParams = PEDESTRIAN_SFM, *, others
     src_vel = np.concatenate([vel, others_vel])
     radius_sum = radius[:, None] + np.concatenate([radius, others_radius])[None, :]
     self_pad = np.zeros((n, n + m))
-    self_pad[:, :n] = np.eye(n) * _SELF_PAD
-    acc, e = _driving(pos, vel, goals, speed, params)
+    self_pad[:, :n] = np.eye(n) * SELF_PAD
+    acc, e = driving_acceleration(pos, vel, goals, speed, params)
     fallback = pair_fallback(n, n + m, e)
-    acc += _pair_repulsion(pos, vel, e, src_pos, src_vel, radius_sum, self_pad, fallback, params)
+    acc += pair_repulsion(pos, vel, e, src_pos, src_vel, radius_sum, self_pad, fallback, params)
     if obstacles.shape[0] or walls.shape[0]:
-        acc += _obstacle_repulsion(pos, radius, obstacles, walls, params)
+        acc += obstacle_repulsion(pos, radius, obstacles, walls, params)
     return acc
 
 
@@ -409,7 +418,7 @@ def sfm_step(pos, vel, goals, params: SFMParams = PEDESTRIAN_SFM, dt: float = 0.
     """
     dt = check_positive_float("dt", dt)
     acc = social_forces(pos, vel, goals, params, **kwargs)
-    new_vel = _cap_speed(np.asarray(vel, dtype=np.float64) + acc * dt, params.max_speed)
+    new_vel = cap_speed(np.asarray(vel, dtype=np.float64) + acc * dt, params.max_speed)
     return np.asarray(pos, dtype=np.float64) + new_vel * dt, new_vel
 
 
@@ -494,16 +503,16 @@ class SFMController:
         # The state in info is already validated by the world: skip the checks (hot loop).
         num = ped_pos.shape[0]
         pos, vel = robot_pos[None], robot_vel[None]
-        acc, e = _driving(pos, vel, info["goal"][None], p.desired_speed, p)
+        acc, e = driving_acceleration(pos, vel, info["goal"][None], p.desired_speed, p)
         if num:
             if self._pad.shape[1] != num:
                 self._pad = np.zeros((1, num))
             radius_sum = self.robot_radius + self.ped_radius
             fb = np.broadcast_to(-e[:, None, :] if e.any() else np.array([[[1.0, 0.0]]]),
                                  (1, num, 2))
-            acc += _pair_repulsion(pos, vel, e, ped_pos, ped_vel, radius_sum, self._pad, fb, p)
+            acc += pair_repulsion(pos, vel, e, ped_pos, ped_vel, radius_sum, self._pad, fb, p)
         obstacles, walls = info.get("obstacles", _EMPTY_OBST), info.get("walls", _EMPTY_WALLS)
         if obstacles.shape[0] or walls.shape[0]:
-            acc += _obstacle_repulsion(pos, np.array([self.robot_radius]), obstacles, walls, p)
+            acc += obstacle_repulsion(pos, np.array([self.robot_radius]), obstacles, walls, p)
         return self._limit(robot_vel, acc[0]).astype(np.float32)
 

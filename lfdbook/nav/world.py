@@ -41,16 +41,16 @@ import numpy as np
 
 from lfdbook.nav.metrics import DEFAULT_GOAL_RADIUS, DEFAULT_PED_RADIUS, DEFAULT_ROBOT_RADIUS
 from lfdbook.nav.sfm import (
-    _SELF_PAD,
     PEDESTRIAN_SFM,
+    SELF_PAD,
     SFMParams,
-    _cap_speed,
-    _driving,
-    _obstacle_repulsion,
-    _pair_repulsion,
+    cap_speed,
     check_obstacles,
     check_walls,
+    driving_acceleration,
+    obstacle_repulsion,
     pair_fallback,
+    pair_repulsion,
 )
 from lfdbook.validation import as_array, check_positive_float, check_positive_int
 
@@ -541,7 +541,7 @@ class SocialNavEnv(gym.Env):
         if self.peds_react_to_robot:
             self._radius_sum[:, num] = self.ped_radius + self.robot_radius
         self._self_pad = np.zeros((num, n_src))
-        self._self_pad[:, :num] = np.eye(num) * _SELF_PAD
+        self._self_pad[:, :num] = np.eye(num) * SELF_PAD
         self._fallback = pair_fallback(num, n_src, np.zeros((num, 2)))
         self._ped_radius_arr = np.full(num, self.ped_radius)
         self._rx, self._ry = float(sc.start[0]), float(sc.start[1])
@@ -575,16 +575,16 @@ class SocialNavEnv(gym.Env):
         num = self._num
         if num:
             ped_pos, ped_vel = self._ped_pos, self._ped_vel
-            acc, e = _driving(ped_pos, ped_vel, self._ped_goals, self._ped_speed, p)
-            acc += _pair_repulsion(ped_pos, ped_vel, e, self._src_pos, self._src_vel,
+            acc, e = driving_acceleration(ped_pos, ped_vel, self._ped_goals, self._ped_speed, p)
+            acc += pair_repulsion(ped_pos, ped_vel, e, self._src_pos, self._src_vel,
                                    self._radius_sum, self._self_pad, self._fallback, p)
             if self._has_static_geometry:
-                acc += _obstacle_repulsion(ped_pos, self._ped_radius_arr, self._obstacles,
+                acc += obstacle_repulsion(ped_pos, self._ped_radius_arr, self._obstacles,
                                            self._walls, p)
             acc *= self._moving
             acc *= dt
             ped_vel += acc
-            _cap_speed(ped_vel, p.max_speed)
+            cap_speed(ped_vel, p.max_speed)
 
         # Robot: the desired velocity, limited in speed and then in acceleration.
         speed = math.hypot(ax, ay)
