@@ -25,7 +25,9 @@ One way of counting switches
     drives from the first step is a switch at step 0.  :func:`switch_steps` finds them in a
     record of who drove and :func:`count_switches` counts them; :attr:`Arbiter.switches` and
     the ``switches`` of both controllers above are this count.  With that convention the
-    count is even exactly when the learned controller drives at the end.
+    count is even exactly when the learned controller drives at the end; it is the convention
+    of the zone-entry counts of :mod:`lfdbook.nav.metrics` (a state that holds at ``t = 0``
+    counts as one entry).
 
 The module needs NumPy only.
 """

@@ -906,7 +906,7 @@ def cluttered_rows(controller, scenarios, *, radius: float = THESIS_ZONES[0],
 
 
 # ---------------------------------------------------------------------------------------------
-# arbitration (thesis Section 3.2.4)
+# the watched controller (thesis Section 3.2.4; the hand-over is lfdbook.nav.arbiter's)
 # ---------------------------------------------------------------------------------------------
 
 class SafeController:

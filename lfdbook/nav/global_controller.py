@@ -13,7 +13,9 @@ This module
   (:func:`global_training_set`, :func:`lfdbook.nav.demonstrations.global_dataset`);
 * trains both networks (:func:`train_cnp`, :func:`train_ffnn`) and caches them through
   :func:`lfdbook.nav.learning.cached_model` (:func:`trained_global_planner`);
-* wraps a trained network as a :class:`GlobalPlanner` whose plans are in **world coordinates**;
+* wraps a trained network as a :class:`GlobalPlanner` whose plans are in **world coordinates**
+  (the task checks, scene context and frame maps are :class:`PlanningFrame`'s, shared with the
+  CNEP planner of :mod:`lfdbook.chapters.global_cnep`);
 * scores plans on a suite of scenes (:func:`score_plans`, :func:`figure_3_9`).
 
 Choices where the thesis says nothing (explained at length in ``notebooks/03b_global_controller``)
