@@ -295,3 +295,30 @@ def test_cnep_trained_blind_plans_the_average_of_two_sides(bimodal):
     both, left_only = error((-1, 1)), error((1, 1))
     assert both > 0.8 * half, (both, half)
     assert left_only < 0.7 * half, (left_only, half)
+
+
+def test_predict_experts_holds_every_expert_and_matches_predict():
+    torch.manual_seed(0)
+    model = CNEP(d_y=2, d_gamma=3, n_experts=3, encoder_widths=(8,), latent_dim=4,
+                 decoder_widths=(8,))
+    obs_t, obs_y = np.array([[0.0, 1.0]] * 2), np.zeros((2, 2, 2))
+    q_t, ctx = np.tile(np.linspace(0, 1, 5), (2, 1)), np.ones((2, 3))
+    every = model.predict_experts(obs_t, obs_y, q_t, context=ctx)
+    wta = model.predict(obs_t, obs_y, q_t, context=ctx)
+    assert every.mean.shape == every.std.shape == (2, 3, 5, 2)
+    np.testing.assert_array_equal(every.gate, wta.gate)
+    np.testing.assert_array_equal(every.mean[np.arange(2), wta.expert], wta.mean)
+    one = model.predict_experts(obs_t[0], obs_y[0], q_t[0], context=ctx[0])
+    assert one.mean.shape == (3, 5, 2) and isinstance(one.expert, int)
+
+
+def test_cnep_planner_is_a_planning_frame():
+    torch.manual_seed(0)
+    model = CNEP(d_y=2, d_gamma=4 + 3 * gc.K_PEDS, n_experts=2, encoder_widths=(8,),
+                 latent_dim=4, decoder_widths=(8,))
+    planner = gcnep.CNEPPlanner(model)
+    assert isinstance(planner, gc.PlanningFrame) and planner.frame == gc.FRAME
+    with pytest.raises(ValueError, match="ped_pos"):
+        planner.experts(np.zeros((1, 2)), np.ones((1, 2)), [])
+    means, gate = planner.experts(np.zeros((1, 2)), np.array([[4.0, 0.0]]), [np.zeros((0, 2))])
+    assert means.shape == (1, 2, gc.N_STEPS, 2) and gate.shape == (1, 2)

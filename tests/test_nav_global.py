@@ -242,3 +242,22 @@ def test_cnp_variant_trains_deterministically_and_checks_its_input():
         gc.train_cnp_variant(np.zeros((3, 10, 2)), endpoints=True, mse=True, n_iters=5)
     with pytest.raises(ValueError, match="n_iters"):
         gc.train_cnp_variant(demos, endpoints=True, mse=True, n_iters=0)
+
+
+def test_planning_frame_start_frame_and_bad_input():
+    pf = gc.PlanningFrame(frame="start", k_peds=2)
+    starts, goals = np.array([[1.0, 2.0]]), np.array([[1.0, 5.0]])
+    s, g, rot, ctx = pf.inputs(starts, goals, [np.array([[1.0, 3.0]])])
+    assert rot.shape == (1, 2, 2) and ctx.shape == (1, 4 + 3 * 2)
+    pts = np.array([[[1.0, 3.0], [2.0, 2.0]]])
+    np.testing.assert_array_equal(pf.to_frame(pts, s, rot), pts - starts[:, None])  # no rotation
+    np.testing.assert_array_equal(pf.from_frame(pf.to_frame(pts, s, rot), s, rot), pts)
+    ego = gc.PlanningFrame(k_peds=2)
+    np.testing.assert_allclose(ego.to_frame(pts, s, rot)[0], [[1.0, 0.0], [0.0, -1.0]],
+                               atol=1e-15)
+    with pytest.raises(ValueError, match="frame"):
+        gc.PlanningFrame(frame="world")
+    with pytest.raises(ValueError, match="k_peds"):
+        gc.PlanningFrame(k_peds=0)
+    with pytest.raises(ValueError, match="coincide"):
+        pf.inputs(starts, starts, [np.zeros((0, 2))])
