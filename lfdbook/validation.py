@@ -14,9 +14,10 @@ import numbers
 
 import numpy as np
 
-__all__ = ["as_array", "as_tensor", "check_bool", "check_choice", "check_generator",
-           "check_instance", "check_layout", "check_positive_float", "check_positive_int",
-           "check_unit_interval", "check_widths", "numeric_array"]
+__all__ = ["as_array", "as_tensor", "check_bool", "check_choice", "check_fraction",
+           "check_generator", "check_instance", "check_layout", "check_name",
+           "check_positive_float", "check_positive_int", "check_unit_interval", "check_widths",
+           "numeric_array"]
 
 
 def check_positive_int(name: str, value, minimum: int = 1) -> int:
@@ -157,6 +158,22 @@ def check_choice(name: str, value, choices):
     """
     if value not in choices:
         raise ValueError(f"{name} must be one of {choices}, got {value!r}")
+    return value
+
+
+def check_name(name: str, value, choices) -> str:
+    """``value`` if it is a string among ``choices``: a TypeError for a non-string, else as
+    :func:`check_choice`."""
+    if not isinstance(value, str):
+        raise TypeError(f"{name} must be a string, one of {choices}, got {value!r}")
+    return check_choice(name, value, choices)
+
+
+def check_fraction(name: str, value) -> float:
+    """A number in (0, 1] (a share, a threshold on a share), as a float."""
+    value = check_positive_float(name, value)
+    if value > 1:
+        raise ValueError(f"{name} must lie in (0, 1], got {value}")
     return value
 
 

@@ -68,7 +68,7 @@ from lfdbook.baselines.base import (
 )
 from lfdbook.baselines.promp import validation_score
 from lfdbook.data.demonstrations import Demonstrations
-from lfdbook.validation import check_positive_float, check_positive_int
+from lfdbook.validation import check_fraction, check_positive_float, check_positive_int
 
 __all__ = ["TIME_GMR_COUNTS", "TRAJECTORY_GMM_COUNTS", "TimeGMR", "TrajectoryGMM", "fit_gmm",
            "interpolation_matrix", "mean_pairwise_distance", "select_gmm_components"]
@@ -147,13 +147,6 @@ def fit_gmm(points: np.ndarray, n_components: int, *, random_state: int, init_pa
     return gmm
 
 
-def _check_fraction(name: str, value) -> float:
-    value = check_positive_float(name, value)
-    if value > 1:
-        raise ValueError(f"{name} must lie in (0, 1], got {value}")
-    return value
-
-
 def _check_init(value) -> str:
     if value not in _INIT_PARAMS:
         raise ValueError(f"init_params must be 'kmeans++' or 'random', got {value!r}")
@@ -193,7 +186,7 @@ class TrajectoryGMM(ViaPointModel):
                  init_params: str = "kmeans++", reg_covar: float = 1e-6,
                  min_noise_var: float = 1e-6):
         self.n_components = check_positive_int("n_components", n_components)
-        self.explained_variance = _check_fraction("explained_variance", explained_variance)
+        self.explained_variance = check_fraction("explained_variance", explained_variance)
         self.max_latent_dims = (None if max_latent_dims is None
                                 else check_positive_int("max_latent_dims", max_latent_dims))
         self.random_state = check_positive_int("random_state", random_state, minimum=0)

@@ -180,7 +180,7 @@ class ObstacleDemos:
 
     def space(self, space: str) -> np.ndarray:
         """``(2, T, 7)`` values of ``space`` (``"cartesian"``: poses, ``"joint"``: joints)."""
-        return self.poses if _check_space(space) == "cartesian" else self.joints
+        return self.poses if check_choice("space", space, SPACES) == "cartesian" else self.joints
 
     @property
     def starts(self) -> np.ndarray:
@@ -191,10 +191,6 @@ class ObstacleDemos:
     def midpoint(self) -> np.ndarray:
         """``(3,)`` the point half-way between the two starts."""
         return self.starts.mean(axis=0)
-
-
-def _check_space(space: str) -> str:
-    return check_choice("space", space, SPACES)
 
 
 @functools.lru_cache(maxsize=2)
@@ -370,7 +366,7 @@ def training_spec(method: str, space: str, *, n_iters: int, seed: int = 0,
     weights), the recipe, the schedule, the iterations and the seed."""
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
-    _check_space(space)
+    check_choice("space", space, SPACES)
     n_iters = check_positive_int("n_iters", n_iters)
     seed = check_seed(seed)
     demos = demonstrations() if demos is None else demos
@@ -399,7 +395,7 @@ def train_model(method: str, space: str, *, n_iters: int, seed: int = 0,
 
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
-    _check_space(space)
+    check_choice("space", space, SPACES)
     n_iters = check_positive_int("n_iters", n_iters)
     seed = check_seed(seed)
     demos = demonstrations()
@@ -527,7 +523,7 @@ def rollout(model, space: str, start_position, demos: ObstacleDemos | None = Non
     from lfdbook.control.pid import pid_via_points
 
     demos = demonstrations() if demos is None else demos
-    _check_space(space)
+    check_choice("space", space, SPACES)
     q0, pose0 = start_state(start_position, demos)
     y0 = pose0 if space == "cartesian" else q0
     pred = predict(model, space, y0, demos)
@@ -560,7 +556,7 @@ def evaluate(model, method: str, space: str, starts, *, seed: int = 0) -> list[d
     if not isinstance(model, classes[method]):
         raise TypeError(f"method {method!r} needs a {classes[method].__name__} model, got "
                         f"{type(model).__name__}")
-    _check_space(space)
+    check_choice("space", space, SPACES)
     starts = np.asarray(starts, float)
     if starts.ndim != 2 or starts.shape[1] != 3 or len(starts) == 0:
         raise ValueError(f"starts must have shape (n, 3), got {starts.shape}")

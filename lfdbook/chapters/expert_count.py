@@ -54,7 +54,12 @@ from lfdbook.evaluation.cnep_protocol import VAL_FRACTION, CNEPDataset
 from lfdbook.evaluation.protocols import ViaPointTest, nearest_demo
 from lfdbook.models.cnep import CNEP, LossWeights
 from lfdbook.seeding import check_seed
-from lfdbook.validation import check_choice, check_positive_float, check_positive_int
+from lfdbook.validation import (
+    check_choice,
+    check_fraction,
+    check_positive_float,
+    check_positive_int,
+)
 
 #: The mode counts of the study.
 MODE_COUNTS = (2, 3, 4, 5, 6)
@@ -194,13 +199,6 @@ def _usage_vector(usage) -> np.ndarray:
     return u
 
 
-def _check_tau(tau) -> float:
-    tau = check_positive_float("tau", tau)
-    if tau > 1:
-        raise ValueError(f"tau must lie in (0, 1], got {tau}")
-    return tau
-
-
 def batch_usage(gate) -> np.ndarray:
     """The mean gate over a batch of conditioned trajectories: ``(B, K) -> (K,)``."""
     return _gate_matrix(gate).mean(axis=0)
@@ -215,7 +213,7 @@ def usage_perplexity(usage) -> float:
 
 def experts_above(usage, tau: float) -> int:
     """How many experts have usage (or win share) of at least ``tau``."""
-    return int((_usage_vector(usage) >= _check_tau(tau)).sum())
+    return int((_usage_vector(usage) >= check_fraction("tau", tau)).sum())
 
 
 def argmax_counts(gate) -> np.ndarray:
@@ -239,7 +237,7 @@ def effective_experts(gate, tau: float) -> dict:
     ``ind_entropy`` (0 when every trajectory is assigned with certainty).
     """
     g = _gate_matrix(gate)
-    tau = _check_tau(tau)
+    tau = check_fraction("tau", tau)
     usage, shares = g.mean(axis=0), win_shares(g)
     with np.errstate(divide="ignore", invalid="ignore"):
         ind = -np.where(g > 0, g * np.log(g), 0.0).sum(axis=1).mean()
@@ -257,7 +255,7 @@ def keep_by_share(shares, tau: float) -> np.ndarray:
     If none reaches ``tau``, the single largest is kept, so that a model always remains.
     """
     s = _usage_vector(shares)
-    keep = np.flatnonzero(s >= _check_tau(tau))
+    keep = np.flatnonzero(s >= check_fraction("tau", tau))
     return keep if len(keep) else np.array([int(s.argmax())])
 
 
@@ -374,7 +372,7 @@ def choose_tau(shares_list, n_modes: int, grid=TAU_GRID) -> tuple[float, np.ndar
     shares_list = [_usage_vector(s) for s in shares_list]
     if not shares_list:
         raise ValueError("shares_list is empty")
-    grid = np.array([_check_tau(t) for t in grid])
+    grid = np.array([check_fraction("tau", t) for t in grid])
     if grid.size == 0:
         raise ValueError("grid is empty")
     err = np.array([np.mean([abs(recovered_k(s, t) - n) for s in shares_list]) for t in grid])

@@ -59,7 +59,7 @@ from lfdbook.nav.demonstrations import (
 from lfdbook.nav.world import DEFAULT_NUM_PEDS_OBSERVED, Episode, SocialNavEnv, split_observation
 from lfdbook.profiles import get_profile
 from lfdbook.seeding import check_seed
-from lfdbook.validation import as_array, check_positive_float, check_positive_int
+from lfdbook.validation import as_array, check_name, check_positive_float, check_positive_int
 
 __all__ = [
     "ARMS",
@@ -97,15 +97,6 @@ STUDY_METRICS = ("ade", "path_length", "time_to_goal", "avg_acceleration", "pzic
 _DV = slice(4, 6)  # the velocity columns of a velocity-aware row
 
 
-def _check_frame(frame) -> str:
-    if not isinstance(frame, str):
-        raise TypeError(f"frame must be a string, one of {list(PED_VELOCITY_FRAMES)}; got "
-                        f"{frame!r}")
-    if frame not in PED_VELOCITY_FRAMES:
-        raise ValueError(f"frame must be one of {list(PED_VELOCITY_FRAMES)}, got {frame!r}")
-    return frame
-
-
 # ---------------------------------------------------------------------------------------------
 # rows
 # ---------------------------------------------------------------------------------------------
@@ -120,7 +111,7 @@ def velocity_row(obs, goal=None, *, frame: str = "relative",
     is an optional via point in world coordinates (None: the task's goal).  Columns 0-1, 2-3
     and 6 equal the position-only row of :func:`lfdbook.nav.local_controller.input_row`.
     """
-    frame = _check_frame(frame)
+    frame = check_name("frame", frame, list(PED_VELOCITY_FRAMES))
     range_ = check_positive_float("sensor_range", sensor_range)
     obs = np.asarray(obs)
     if obs.ndim != 1:
@@ -155,7 +146,7 @@ def velocity_rows_of(episodes, skip_start: float = 0.0, *, frame: str = "relativ
     seconds of every run are left out.  Row ``i`` is the position-only row ``i`` of
     ``lc.rows_of(episodes, skip_start)`` with ``dvx, dvy`` inserted at columns 4-5.
     """
-    frame = _check_frame(frame)
+    frame = check_name("frame", frame, list(PED_VELOCITY_FRAMES))
     skip = check_positive_float("skip_start", skip_start, allow_zero=True)
     if not isinstance(episodes, NavEpisodes):
         episodes = NavEpisodes.from_episodes(episodes)
@@ -263,7 +254,7 @@ class VelocityCNPController(lc.LocalCNPController):
                  sensor_range: float = lc.SENSOR_RANGE,
                  num_peds_observed: int = DEFAULT_NUM_PEDS_OBSERVED, condition=None,
                  name: str = "CNP-velocity"):
-        self.frame = _check_frame(frame)
+        self.frame = check_name("frame", frame, list(PED_VELOCITY_FRAMES))
         super().__init__(model, max_speed=max_speed, sensor_range=sensor_range,
                          num_peds_observed=num_peds_observed, condition=condition, name=name)
 

@@ -287,14 +287,10 @@ def _build(method: str, width: int, d_y: int, n_experts: int):
                 decoder_widths=hidden, phase=phase)
 
 
-def _check_method(method) -> str:
-    return check_choice("method", method, list(METHODS))
-
-
 def matched_width(method: str, d_y: int = 2, n_experts: int = N_MODES) -> int:
     """Hidden width of ``method``'s decoder (or experts) whose parameter count is nearest to
     PE-CNEP-both's with :data:`EXPERT_WIDTH` (the largest of the five at equal widths)."""
-    _check_method(method)
+    check_choice("method", method, list(METHODS))
     target = n_params(_build("PE-CNEP-both", EXPERT_WIDTH, d_y, n_experts))
     if method == "PE-CNEP-both":
         return EXPERT_WIDTH
@@ -310,7 +306,7 @@ def make_model(method: str, *, d_y: int = 2, n_experts: int = N_MODES):
     definition, with this study's encoding); the three CNEPs are :class:`lfdbook.models.cnep.CNEP`
     with ``n_experts`` experts and the author's loss weights.  All share the encoder sizes.
     """
-    _check_method(method)
+    check_choice("method", method, list(METHODS))
     d_y = check_positive_int("d_y", d_y)
     n_experts = check_positive_int("n_experts", n_experts)
     return _build(method, matched_width(method, d_y, n_experts), d_y, n_experts)
@@ -320,7 +316,7 @@ def make_model(method: str, *, d_y: int = 2, n_experts: int = N_MODES):
 def job_spec(method: str, n_iters: int, seed: int, data: dict) -> dict:
     """Everything that determines one training but the data's bytes (:func:`train_method` adds
     their digest and the source digest of this module to the cache key)."""
-    return {"method": _check_method(method),
+    return {"method": check_choice("method", method, list(METHODS)),
             "n_iters": check_positive_int("n_iters", n_iters), "seed": check_seed(seed),
             "data": dict(data), "recipe": RECIPE, "pe": [PE_DIM, PE_MAX_CYCLES, PE_BASE],
             "sizes": [list(ENCODER_WIDTHS), LATENT_DIM, EXPERT_WIDTH, N_HIDDEN]}
@@ -358,7 +354,7 @@ def train_method(method: str, split: StudySplit, *, n_iters: int, seed: int = 0,
     from lfdbook.cache import train_or_load
     from lfdbook.training import MODEL_FILE, fit, load_model, save_checkpoint
 
-    _check_method(method)
+    check_choice("method", method, list(METHODS))
     if not isinstance(split, StudySplit):
         raise TypeError(f"split must be a StudySplit, got {type(split).__name__}")
     name, spec = _cache_key(method, n_iters, seed, data or {}, split)
@@ -415,7 +411,7 @@ def train_all(split: StudySplit, data: dict, *, n_iters: int, seeds, methods=MET
 
     processes = check_positive_int("processes", processes)
     seeds = [check_seed(s) for s in seeds]
-    methods = [_check_method(m) for m in methods]
+    methods = [check_choice("method", m, list(METHODS)) for m in methods]
     if not seeds or not methods:
         raise ValueError("train_all needs at least one seed and one method")
     jobs = [(m, s) for s in seeds for m in methods]

@@ -89,7 +89,7 @@ from lfdbook.nav.local_controller import (
 from lfdbook.nav.metrics import DEFAULT_PED_RADIUS, DEFAULT_ROBOT_RADIUS, THESIS_ZONES
 from lfdbook.profiles import by_profile, get_profile
 from lfdbook.seeding import check_seed
-from lfdbook.validation import check_positive_float, check_positive_int, numeric_array
+from lfdbook.validation import check_name, check_positive_float, check_positive_int, numeric_array
 
 __all__ = [
     "COLLISION_DISTANCE",
@@ -538,17 +538,9 @@ class GANDetector(Detector):
 _CLASSES = {"rnd": RNDDetector, "gan": GANDetector}
 
 
-def _check_kind(kind) -> str:
-    if not isinstance(kind, str):
-        raise TypeError(f"kind must be a string, one of {KINDS}, got {kind!r}")
-    if kind not in KINDS:
-        raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
-    return kind
-
-
 def build_detector(kind: str, **kwargs) -> Detector:
     """A fresh (untrained) detector: ``build_detector("rnd", seed=1)``; keywords as the class."""
-    return _CLASSES[_check_kind(kind)](**kwargs)
+    return _CLASSES[check_name("kind", kind, KINDS)](**kwargs)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -628,7 +620,7 @@ def train_settings(kind: str, profile: str) -> dict:
     (each GAN iteration is one discriminator and one generator step; below ~6000 the GAN has
     not yet noticed the hole the demonstrations leave around the robot).
     """
-    kind = _check_kind(kind)
+    kind = check_name("kind", kind, KINDS)
     if kind == "rnd":
         n_iters = by_profile(profile, smoke=60, quick=800, full=2000)
     else:
@@ -683,7 +675,7 @@ def trained_detector(kind: str, profile: str, seed: int = 0, rows=None, *,
     from lfdbook.cache import data_digest, train_or_load
     from lfdbook.nav.learning import CACHE_DIR
 
-    kind = _check_kind(kind)
+    kind = check_name("kind", kind, KINDS)
     profile = get_profile(profile).name
     seed = check_seed(seed)
     frac = check_positive_float("calibration_fraction", calibration_fraction)

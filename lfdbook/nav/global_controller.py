@@ -66,7 +66,7 @@ from lfdbook.nav.learning import CACHE_DIR, sfm_demonstrations
 from lfdbook.nav.scenarios import NOMINAL_ROBOT_SPEED
 from lfdbook.seeding import check_seed, seed_everything
 from lfdbook.training import cached_model
-from lfdbook.validation import as_array, check_positive_float, check_positive_int
+from lfdbook.validation import as_array, check_choice, check_positive_float, check_positive_int
 
 __all__ = [
     "FRAME",
@@ -513,17 +513,11 @@ def _trained(kind: str, profile: str, seed: int, frame: str) -> GlobalPlanner:
     return GlobalPlanner(model, "cnp" if kind == "cnp" else "ffnn", frame=frame, name=name)
 
 
-def _check_kind_profile(kind, profile):
-    if kind not in KINDS:
-        raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
-    if profile not in GLOBAL_PROFILES:
-        raise ValueError(f"profile must be one of {tuple(GLOBAL_PROFILES)}, got {profile!r}")
-
-
 def trained_variant_planner(kind: str, profile: str, seed: int = 0, *, frame: str
                             ) -> GlobalPlanner:
     """:func:`trained_global_planner` with the training set in another ``frame`` (ablation)."""
-    _check_kind_profile(kind, profile)
+    check_choice("kind", kind, KINDS)
+    check_choice("profile", profile, tuple(GLOBAL_PROFILES))
     return _trained(kind, profile, check_seed(seed), _frame(frame))
 
 
@@ -543,7 +537,8 @@ def trained_global_planner(kind: str, profile: str, seed: int = 0) -> GlobalPlan
     The first call trains (and records the demonstrations if needed) and keeps the checkpoint
     under ``build/cache/nav``; later calls in any process load it.
     """
-    _check_kind_profile(kind, profile)
+    check_choice("kind", kind, KINDS)
+    check_choice("profile", profile, tuple(GLOBAL_PROFILES))
     return _trained(kind, profile, check_seed(seed), FRAME)
 
 
