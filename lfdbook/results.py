@@ -43,14 +43,16 @@ from datetime import UTC, datetime
 from importlib import metadata
 from pathlib import Path
 
+from lfdbook.jsonfile import read_versioned, write_versioned
 from lfdbook.paths import REPO_ROOT
 from lfdbook.profiles import get_profile
 from lfdbook.seeding import check_seed
 from lfdbook.sources import package_digest
 
 __all__ = [
-    "COMMAND_ENV", "NOTEBOOK_ENV", "PARAMETERS_ENV", "SCHEMA", "TRACKED_PACKAGES",
-    "ExperimentResult", "ResultRow", "git_state", "package_versions", "provenance",
+    "COMMAND_ENV", "NOTEBOOK_ENV", "PARAMETERS_ENV", "RESULTS_FORMAT", "RESULTS_VERSION", "SCHEMA",
+    "TRACKED_PACKAGES", "ExperimentResult", "ResultRow", "git_state", "package_versions",
+    "provenance",
 ]
 
 #: Environment variables through which the harness tells a notebook's kernel how it was run:
@@ -60,7 +62,11 @@ PARAMETERS_ENV = "LFDBOOK_PARAMETERS"
 COMMAND_ENV = "LFDBOOK_COMMAND"
 NOTEBOOK_ENV = "LFDBOOK_NOTEBOOK"
 
-SCHEMA = "lfdbook.results/1"
+#: The format name of a results file; its header is ``"schema": SCHEMA``.
+RESULTS_FORMAT = "lfdbook.results"
+#: The version of the results format.
+RESULTS_VERSION = 1
+SCHEMA = f"{RESULTS_FORMAT}/{RESULTS_VERSION}"
 
 #: Packages whose versions every result records (those installed).
 TRACKED_PACKAGES = (
@@ -155,23 +161,18 @@ class ExperimentResult:
 
     def save(self, directory: str | Path) -> Path:
         """Write ``<directory>/<experiment>.json`` and return its path."""
-        path = Path(directory) / f"{self.experiment}.json"
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(self.to_dict(), indent=2) + "\n")
-        return path
+        body = self.to_dict()
+        del body["schema"]  # written by write_versioned, first
+        return write_versioned(Path(directory) / f"{self.experiment}.json", RESULTS_FORMAT,
+                               RESULTS_VERSION, body, key="schema", version_key=None, indent=2)
 
     @classmethod
     def load(cls, path: str | Path) -> ExperimentResult:
         """Read and validate a results file; errors name the file and the problem."""
         path = Path(path)
-        try:
-            data = json.loads(path.read_text())
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"{path}: not valid JSON ({exc})") from None
-        if not isinstance(data, dict):
-            raise ValueError(f"{path}: expected a JSON object at the top level")
-        expected = {f for f in cls.__dataclass_fields__}
-        data = dict(data)
+        data = read_versioned(path, RESULTS_FORMAT, RESULTS_VERSION, key="schema",
+                              version_key=None)
+        expected = {f for f in cls.__dataclass_fields__} - {"schema"}
         data.setdefault("provenance", None)  # written before provenance was recorded
         missing, unknown = expected - data.keys(), data.keys() - expected
         if missing or unknown:

@@ -17,7 +17,6 @@ Checkpoints are two files: ``<name>.pt`` (tensors only, loaded with ``weights_on
 from __future__ import annotations
 
 import copy
-import json
 import math
 import os
 import sys
@@ -30,6 +29,7 @@ import torch
 from torch import nn
 
 from lfdbook.data.demonstrations import Demonstrations
+from lfdbook.jsonfile import read_versioned, write_versioned
 from lfdbook.models.cnp import Batch
 from lfdbook.models.registry import build_model
 from lfdbook.seeding import check_seed
@@ -240,7 +240,7 @@ def fit(
             model.load_state_dict(state["model"])
             optimizer.load_state_dict(state["optimizer"])
             generator.set_state(state["generator"])
-            history = History(**json.loads(Path(_json(checkpoint)).read_text())["history"])
+            history = History(**_read_meta(checkpoint)["history"])
             best_state = state.get("best_model")
             start = int(state["iteration"])
     if checkpoint is not None and checkpoint_every is not None:
@@ -298,6 +298,10 @@ def fit(
 
 
 # -- checkpoints --------------------------------------------------------------------------------
+#: The format of a checkpoint's ``.json`` (header ``"format": "lfdbook.checkpoint/1"``).
+_CHECKPOINT_FORMAT = "lfdbook.checkpoint"
+
+
 def _pt(path) -> Path:
     p = Path(path)
     return p if p.suffix == ".pt" else p.with_name(p.name + ".pt")
@@ -322,10 +326,10 @@ def _write(path, state: dict, model, history: History | None):
     tmp = pt.with_name(pt.name + ".tmp")
     torch.save(state, tmp)
     tmp.replace(pt)  # never leave a half-written checkpoint behind
-    meta = {"format": "lfdbook.checkpoint/1", "config": model.config()}
+    meta = {"config": model.config()}
     if history is not None:
         meta["history"] = history.to_dict()
-    js.write_text(json.dumps(meta, indent=1))
+    write_versioned(js, _CHECKPOINT_FORMAT, 1, meta, version_key=None, indent=1)
 
 
 def save_checkpoint(path: str | Path, model: nn.Module, history: History | None = None) -> Path:
@@ -348,15 +352,22 @@ def _load_state(path) -> dict:
     return state
 
 
-def _read_config(path) -> dict:
+def _read_meta(path) -> dict:
+    """The body of a checkpoint's ``.json`` (config and, when saved, history)."""
     js = _json(path)
     if not js.exists():
         raise FileNotFoundError(f"no checkpoint config at {js}")
     try:
-        meta = json.loads(js.read_text())
-        return meta["config"]
-    except (json.JSONDecodeError, KeyError, TypeError) as exc:
+        return read_versioned(js, _CHECKPOINT_FORMAT, 1, version_key=None)
+    except ValueError as exc:
         raise ValueError(f"checkpoint config {js} is corrupt: {exc}") from None
+
+
+def _read_config(path) -> dict:
+    meta = _read_meta(path)
+    if not isinstance(meta.get("config"), dict):
+        raise ValueError(f"checkpoint config {_json(path)} is corrupt: it holds no config")
+    return meta["config"]
 
 
 def _check_config(model, path) -> None:

@@ -12,7 +12,7 @@ from lfdbook.paths import REPO_ROOT
 
 LAYER_PACKAGES = ("models", "data", "evaluation", "baselines", "control", "sim", "nav")
 PLUMBING = ("training", "validation", "seeding", "profiles", "paths", "headless", "sources",
-            "results")
+            "jsonfile", "results")
 
 
 def _public_modules() -> list[str]:

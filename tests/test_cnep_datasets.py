@@ -281,7 +281,7 @@ def test_unreadable_and_drifted_files_are_caught(tmp_path):
     garbage.write_text('{"format": "lfdbook-via-point-tests", "tests": [')
     with pytest.raises(ValueError, match="garbage.json"):
         cp.load_tests(garbage)
-    with pytest.raises(ValueError, match="missing.json"):
+    with pytest.raises(FileNotFoundError, match="missing.json"):
         cp.load_tests(tmp_path / "missing.json")
     # a file that loads but no longer matches the generator
     tests = cp.make_tests("modes_2")

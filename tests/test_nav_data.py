@@ -167,7 +167,7 @@ def test_suite_bad_inputs(tmp_path):
     with pytest.raises(ValueError, match="not a lfdbook.nav.suite"):
         load_suite(bad)
     bad.write_text("{not json")
-    with pytest.raises(ValueError, match="not a readable suite"):
+    with pytest.raises(ValueError, match="not valid JSON"):
         load_suite(bad)
     with pytest.raises(ValueError, match="unknown suite"):
         book_suite("nope.json")

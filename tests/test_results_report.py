@@ -59,6 +59,12 @@ def test_corrupt_files_name_themselves(tmp_path):
     with pytest.raises(ValueError, match="table_4_1.json: not valid JSON"):
         report.load_results(tmp_path)
     bad.write_text(json.dumps({"experiment": "table_4_1"}))
+    with pytest.raises(ValueError, match="table_4_1.json: not a lfdbook.results file"):
+        report.load_results(tmp_path)
+    bad.write_text(json.dumps({"schema": "lfdbook.results/2", "experiment": "table_4_1"}))
+    with pytest.raises(ValueError, match="version '2' is not supported"):
+        report.load_results(tmp_path)
+    bad.write_text(json.dumps({"schema": SCHEMA, "experiment": "table_4_1"}))
     with pytest.raises(ValueError, match="fields missing"):
         report.load_results(tmp_path)
 

@@ -58,9 +58,11 @@ LAYERS: tuple[Layer, ...] = (
           "scenarios, planners, the CNP controllers, failure prediction and the pipeline.",
           _package("lfdbook.nav")),
     Layer("plumbing", "Plumbing", "What every layer stands on: input validation, seeding, run "
-          "profiles, paths, headless defaults, source digests and the results schema.",
+          "profiles, paths, headless defaults, source digests, versioned JSON files and the "
+          "results schema.",
           tuple(f"lfdbook.{m}" for m in ("validation", "seeding", "profiles", "paths",
-                                         "headless", "sources", "results", "cache", "runner")
+                                         "headless", "sources", "jsonfile", "results", "cache",
+                                         "runner")
                 if REPO_ROOT.joinpath("lfdbook", f"{m}.py").exists())),
 )
 

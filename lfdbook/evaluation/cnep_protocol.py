@@ -42,7 +42,6 @@ Regenerate all six with ``python -m lfdbook.evaluation.cnep_protocol``.
 
 from __future__ import annotations
 
-import json
 import numbers
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -55,6 +54,7 @@ from lfdbook import paths
 from lfdbook.data import synthetic
 from lfdbook.data.demonstrations import Demonstrations
 from lfdbook.evaluation.protocols import ViaPointTest, close_mode_steps, via_point_tests
+from lfdbook.jsonfile import read_versioned, write_versioned
 from lfdbook.seeding import check_seed
 from lfdbook.validation import check_positive_int
 
@@ -238,14 +238,10 @@ def save_tests(tests: list[ViaPointTest], path: str | Path, *, dataset: str | No
     if not tests or not all(isinstance(s, ViaPointTest) for s in tests):
         raise TypeError("tests must be a non-empty list of "
                         "lfdbook.evaluation.protocols.ViaPointTest")
-    head = {"format": TESTS_FORMAT, "format_version": TESTS_FORMAT_VERSION, "dataset": dataset,
-            "seed": seed, "threshold": CLOSE_THRESHOLD, "n": len(tests)}
-    lines = [json.dumps(_test_to_dict(s), separators=(",", ":")) for s in tests]
-    text = json.dumps(head, sort_keys=True)[:-1] + ', "tests": [\n' + ",\n".join(lines) + "\n]}\n"
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(text, encoding="utf-8")
-    return path
+    body = {"dataset": dataset, "seed": seed, "threshold": CLOSE_THRESHOLD, "n": len(tests),
+            "tests": [_test_to_dict(s) for s in tests]}
+    return write_versioned(path, TESTS_FORMAT, TESTS_FORMAT_VERSION, body, sort_keys=True,
+                           rows="tests")
 
 
 def _float_array(path: Path, where: str, value, ndim: int) -> np.ndarray:
@@ -283,15 +279,7 @@ def _test_from_dict(path: Path, i: int, item) -> ViaPointTest:
 
 def _read(path: str | Path) -> tuple[dict, list[ViaPointTest]]:
     path = Path(path)
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise ValueError(f"{path}: not a readable via-point test file ({exc})") from None
-    if not isinstance(data, dict) or data.get("format") != TESTS_FORMAT:
-        raise ValueError(f"{path}: not a via-point test file (format is not {TESTS_FORMAT!r})")
-    if data.get("format_version") != TESTS_FORMAT_VERSION:
-        raise ValueError(f"{path}: format version {data.get('format_version')!r} is not "
-                         f"supported (expected {TESTS_FORMAT_VERSION})")
+    data = read_versioned(path, TESTS_FORMAT, TESTS_FORMAT_VERSION)
     items = data.get("tests")
     if not isinstance(items, list) or not items:
         raise ValueError(f"{path}: 'tests' must be a non-empty list")
@@ -305,7 +293,8 @@ def _read(path: str | Path) -> tuple[dict, list[ViaPointTest]]:
 
 
 def load_tests(path: str | Path) -> list[ViaPointTest]:
-    """Read tests written by :func:`save_tests`; a ValueError naming ``path`` for bad content."""
+    """Read tests written by :func:`save_tests`; a ValueError naming ``path`` for bad content
+    (a FileNotFoundError if there is no file)."""
     return _read(path)[1]
 
 

@@ -24,7 +24,6 @@ Velocities used as training targets
 
 from __future__ import annotations
 
-import json
 import math
 import numbers
 import time
@@ -36,6 +35,7 @@ from typing import NamedTuple
 import numpy as np
 
 from lfdbook.data.demonstrations import Demonstrations
+from lfdbook.jsonfile import dumps_versioned, loads_versioned
 from lfdbook.nav.sfm import ROBOT_SFM, SFMController, SFMParams
 from lfdbook.nav.world import (
     OBS_PED_FIELDS,
@@ -292,7 +292,7 @@ class NavEpisodes:
             ped_vel[a:b, :num_peds[i]] = self.ped_vel[i]
             if self.ped_static is not None:
                 static[i, :num_peds[i]] = self.ped_static[i]
-        meta = {"format": "lfdbook.nav.NavEpisodes", "format_version": 1, "dt": self.dt,
+        meta = {"dt": self.dt,
                 "source": self.source, "info": self.info, "clip_ids": self.clip_ids,
                 "has_ped_static": self.ped_static is not None,
                 "scenarios": None if self.scenarios is None
@@ -301,7 +301,7 @@ class NavEpisodes:
                             robot_vel=np.concatenate(self.robot_vel), peds=peds,
                             ped_vel=ped_vel, ped_static=static, lengths=lengths,
                             num_peds=num_peds, start=self.start, goal=self.goal,
-                            meta=np.array(json.dumps(meta)))
+                            meta=np.array(dumps_versioned("lfdbook.nav.NavEpisodes", 1, meta)))
         return path
 
     @classmethod
@@ -311,12 +311,10 @@ class NavEpisodes:
         try:
             with np.load(path, allow_pickle=False) as f:
                 data = {k: f[k] for k in f.files}
-            meta = json.loads(str(data["meta"]))
+            meta = str(data["meta"])
         except (OSError, ValueError, KeyError) as exc:
             raise ValueError(f"{path}: not a readable NavEpisodes file ({exc})") from None
-        if meta.get("format") != "lfdbook.nav.NavEpisodes" or meta.get("format_version") != 1:
-            raise ValueError(f"{path}: unsupported format {meta.get('format')!r} "
-                             f"version {meta.get('format_version')!r}")
+        meta = loads_versioned(meta, "lfdbook.nav.NavEpisodes", 1, where=str(path))
         offsets = np.concatenate([[0], np.cumsum(data["lengths"])])
         spans = list(zip(offsets[:-1], offsets[1:], data["num_peds"], strict=True))
         scenarios = meta["scenarios"]

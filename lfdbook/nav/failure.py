@@ -65,7 +65,6 @@ Speed
 
 from __future__ import annotations
 
-import json
 import math
 import numbers
 import os
@@ -78,6 +77,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from lfdbook.jsonfile import read_versioned, write_versioned
 from lfdbook.nav.local_controller import (
     D_X,
     SENSOR_RANGE,  # re-exported: the detectors watch the local controller's rows
@@ -129,7 +129,7 @@ INPUTS: tuple[str, ...] = ("raw", "polar")
 DEFAULT_FALSE_ALARM = 0.01
 #: Centre distance at which robot and pedestrian touch (the world's default radii) [m].
 COLLISION_DISTANCE = DEFAULT_ROBOT_RADIUS + DEFAULT_PED_RADIUS
-_FORMAT = "lfdbook.failure/1"
+_FORMAT = "lfdbook.failure"  # version 1, header "format": "lfdbook.failure/1"
 _LOG_EPS = 1e-3  # floor of r in log r [m]
 
 
@@ -572,11 +572,11 @@ def save_detector(path: str | Path, detector: Detector) -> Path:
     tmp = pt.with_name(pt.name + ".tmp")
     torch.save(detector.state_dict(), tmp)
     tmp.replace(pt)
-    meta = {"format": _FORMAT, "config": detector.config(),
+    meta = {"config": detector.config(),
             "threshold": None if math.isinf(detector.threshold) else detector.threshold,
             "false_alarm": None if math.isnan(detector.false_alarm) else detector.false_alarm,
             "fitted": detector.fitted, "history": detector.history}
-    js.write_text(json.dumps(meta, indent=1))
+    write_versioned(js, _FORMAT, 1, meta, version_key=None, indent=1)
     return pt
 
 
@@ -591,13 +591,11 @@ def load_detector(path: str | Path) -> Detector:
         if not p.exists():
             raise FileNotFoundError(f"no detector file at {p}")
     try:
-        meta = json.loads(js.read_text())
-        if meta.get("format") != _FORMAT:
-            raise ValueError(f"format {meta.get('format')!r}, expected {_FORMAT!r}")
+        meta = read_versioned(js, _FORMAT, 1, version_key=None)
         config = dict(meta["config"])
         kind = config.pop("kind")
         detector = build_detector(kind, **config)
-    except (json.JSONDecodeError, KeyError, TypeError, ValueError, AttributeError) as exc:
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
         raise ValueError(f"detector config {js} is corrupt: {exc}") from None
     try:
         state = torch.load(pt, map_location="cpu", weights_only=True)

@@ -48,7 +48,6 @@ heading +y as in the thesis' figures, drawn in the 16 m x 16 m box ``CORRIDOR_BO
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Callable, Iterable
 from pathlib import Path
@@ -56,6 +55,7 @@ from pathlib import Path
 import numpy as np
 
 from lfdbook import paths
+from lfdbook.jsonfile import read_versioned, write_versioned
 from lfdbook.nav.sfm import ROBOT_SFM
 from lfdbook.nav.world import Scenario, ScenarioConfig, random_scenario
 from lfdbook.seeding import check_seed
@@ -455,15 +455,6 @@ SUITE_FILES: dict[str, tuple[str, dict]] = {
 }
 
 
-def _suite_json(scenarios, generator, params) -> str:
-    head = {"format": SUITE_FORMAT, "format_version": SUITE_FORMAT_VERSION,
-            "generator": generator, "seed": params.get("seed"), "params": params,
-            "n": len(scenarios)}
-    lines = [json.dumps(s.to_dict(), separators=(",", ":")) for s in scenarios]
-    body = json.dumps(head, sort_keys=True)[:-1]
-    return body + ', "scenarios": [\n' + ",\n".join(lines) + "\n]}\n"
-
-
 def save_suite(path: str | Path, scenarios: Iterable[Scenario], *,
                generator: str | None = None, params: dict | None = None) -> Path:
     """Write a suite as JSON: a header and one ``Scenario.to_dict()`` per line.
@@ -485,24 +476,17 @@ def save_suite(path: str | Path, scenarios: Iterable[Scenario], *,
         raise TypeError("scenarios must hold lfdbook.nav.world.Scenario objects")
     generator = generator if generator is not None else getattr(scenarios, "generator", None)
     params = dict(params if params is not None else getattr(scenarios, "params", {}))
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(_suite_json(scenarios, generator, params), encoding="utf-8")
-    return path
+    body = {"generator": generator, "seed": params.get("seed"), "params": params,
+            "n": len(scenarios), "scenarios": [s.to_dict() for s in scenarios]}
+    return write_versioned(path, SUITE_FORMAT, SUITE_FORMAT_VERSION, body, sort_keys=True,
+                           rows="scenarios")
 
 
 def load_suite(path: str | Path) -> Suite:
-    """Read a suite written by :func:`save_suite` (``ValueError`` for anything else)."""
+    """Read a suite written by :func:`save_suite` (``ValueError`` for anything else,
+    ``FileNotFoundError`` if there is no file)."""
     path = Path(path)
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise ValueError(f"{path}: not a readable suite file ({exc})") from None
-    if not isinstance(data, dict) or data.get("format") != SUITE_FORMAT:
-        raise ValueError(f"{path}: not a {SUITE_FORMAT} file")
-    if data.get("format_version") != SUITE_FORMAT_VERSION:
-        raise ValueError(f"{path}: suite format version {data.get('format_version')!r} is not "
-                         f"supported (expected {SUITE_FORMAT_VERSION})")
+    data = read_versioned(path, SUITE_FORMAT, SUITE_FORMAT_VERSION)
     scenarios = [Scenario.from_dict(s) for s in data.get("scenarios", [])]
     if len(scenarios) != data.get("n"):
         raise ValueError(f"{path}: header says {data.get('n')} scenarios, file has "
