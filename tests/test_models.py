@@ -18,7 +18,15 @@ from lfdbook.models.cnep import (
     individual_entropy,
     rescaled_weights,
 )
-from lfdbook.models.cnp import CNMP, FFNN, gaussian_nll, masked_mean, masked_target_mean, mlp
+from lfdbook.models.cnp import (
+    CNMP,
+    FFNN,
+    PreparedInputs,
+    gaussian_nll,
+    masked_mean,
+    masked_target_mean,
+    mlp,
+)
 from lfdbook.models.pemp import PEMP
 from lfdbook.models.phases import PositionalEncoding, step_index_scale
 
@@ -228,6 +236,35 @@ def test_predict_single_and_batched_agree():
     assert moe.mean.shape == (7, 1)
     torch_in = model.predict(torch.tensor(obs_t), torch.tensor(obs_y), torch.tensor(q))
     np.testing.assert_allclose(torch_in.mean, single.mean, atol=1e-6)
+
+
+def test_prepare_batches_the_inputs_of_predict():
+    torch.manual_seed(0)
+    model = CNEP(d_y=1, n_experts=2, encoder_widths=(16,), latent_dim=16, decoder_widths=(16,))
+    obs_t, obs_y, q = np.array([0.1, 0.5]), np.array([[0.3], [-0.2]]), np.linspace(0, 1, 7)
+    inputs = model.prepare(obs_t, obs_y, q)
+    assert isinstance(inputs, PreparedInputs) and inputs.single
+    assert inputs.obs_t.shape == (1, 2, 1) and inputs.obs_y.shape == (1, 2, 1)
+    assert inputs.obs_mask.shape == (1, 2) and inputs.obs_mask.dtype == torch.bool
+    assert inputs.query_t.shape == (1, 7, 1)
+    assert inputs.obs_gamma is None and inputs.query_gamma is None
+    model.eval()
+    with torch.no_grad():
+        mean, std, gate = model(*inputs[:-1])
+    assert mean.shape == (1, 2, 7, 1) and gate.shape == (1, 2)
+    pred = model.predict(obs_t, obs_y, q)
+    k = int(gate[0].argmax())
+    assert pred.expert == k
+    np.testing.assert_array_equal(pred.mean, mean[0, k].double().numpy())
+    batched = model.prepare(np.stack([obs_t] * 3), np.stack([obs_y] * 3), np.stack([q] * 3))
+    assert not batched.single and batched.obs_y.shape == (3, 2, 1)
+    cnmp = CNMP(d_y=1, d_gamma=2, encoder_widths=(8,), latent_dim=8, decoder_widths=(8,))
+    ctx = cnmp.prepare([0.2], [[0.1]], [0.5, 0.7], context=[1.0, 2.0])
+    assert ctx.obs_gamma.shape == (1, 1, 2) and ctx.query_gamma.shape == (1, 2, 2)
+    with pytest.raises(ValueError, match="obs_t"):
+        model.prepare(obs_t[:1], obs_y, q)
+    with pytest.raises(ValueError, match="d_gamma"):
+        model.prepare(obs_t, obs_y, q, context=[1.0])
 
 
 def test_predict_with_context():

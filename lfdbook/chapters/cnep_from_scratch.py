@@ -94,11 +94,10 @@ def cnep_candidates(model: CNEP, obs_t, obs_y, query_t) -> dict:
     was_training = model.training
     model.eval()
     try:
-        ot, oy, mask, qt, og, qg, single = model._prepare(obs_t, obs_y, query_t, None, None,
-                                                          None, None)
-        if not single:
+        inputs = model.prepare(obs_t, obs_y, query_t)
+        if not inputs.single:
             raise ValueError("cnep_candidates takes one context: obs_y must be (N, 1)")
-        mean, std, gate = model(ot, oy, mask, qt, og, qg)
+        mean, std, gate = model(*inputs[:-1])
     finally:
         model.train(was_training)
     gate = gate[0].double().numpy()

@@ -22,6 +22,7 @@ Shapes (training): observations ``(B, N, .)`` with a mask ``(B, N)``, queries ``
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import torch
@@ -38,8 +39,8 @@ from lfdbook.validation import (
 )
 
 __all__ = [
-    "CNMP", "FFNN", "Batch", "ConditionalCore", "Prediction", "beta_nll", "gaussian_nll",
-    "masked_mean", "masked_target_mean", "mlp",
+    "CNMP", "FFNN", "Batch", "ConditionalCore", "Prediction", "PreparedInputs", "beta_nll",
+    "gaussian_nll", "masked_mean", "masked_target_mean", "mlp",
 ]
 
 LOG_2PI = float(np.log(2 * np.pi))
@@ -131,6 +132,25 @@ class Prediction:
     expert: np.ndarray | int | None = None
 
 
+class PreparedInputs(NamedTuple):
+    """The inputs of a prediction checked and batched: what :meth:`ConditionalCore.prepare`
+    returns, in the order the model's ``forward`` takes them (then ``single``).
+
+    Shapes: ``obs_t (B, N, 1)``, ``obs_y (B, N, d_y)``, ``obs_mask (B, N)`` (bool),
+    ``query_t (B, M, 1)``; ``obs_gamma (B, N, d_gamma)`` and ``query_gamma (B, M, d_gamma)``,
+    or ``None`` for a model without task parameters.  ``single`` says the inputs were one
+    trajectory (``B = 1`` was added).
+    """
+
+    obs_t: torch.Tensor
+    obs_y: torch.Tensor
+    obs_mask: torch.Tensor
+    query_t: torch.Tensor
+    obs_gamma: torch.Tensor | None
+    query_gamma: torch.Tensor | None
+    single: bool
+
+
 class ConditionalCore(nn.Module):
     """Encoder + masked mean shared by CNMP, PEMP and CNEP; subclasses define the decoder."""
 
@@ -186,6 +206,32 @@ class ConditionalCore(nn.Module):
                 "std_floor": self.std_floor, "phase": self.phase.config()}
 
     # -- conditioning API -----------------------------------------------------------------
+    def prepare(self, obs_t, obs_y, query_t, context=None, *, obs_context=None,
+                query_context=None, obs_mask=None) -> PreparedInputs:
+        """Check and batch the inputs of ``predict`` for a direct call of the model.
+
+        ``predict`` does this before it runs the model; code that needs more than ``predict``
+        returns (e.g. every expert of a CNEP) calls ``model(*inputs[:-1])`` on the result.
+
+        Parameters
+        ----------
+        obs_t, obs_y, query_t, context, obs_context, query_context, obs_mask
+            As in :meth:`CNMP.predict`: one trajectory (``obs_y (N, d_y)``) or a batch
+            (``obs_y (B, N, d_y)``), NumPy or torch.
+
+        Returns
+        -------
+        PreparedInputs
+            The tensors in the order ``forward`` takes them, then ``single``.
+
+        Raises
+        ------
+        ValueError, TypeError
+            Naming the argument whose shape, range or type is wrong.
+        """
+        return PreparedInputs(*self._prepare(obs_t, obs_y, query_t, context, obs_context,
+                                             query_context, obs_mask))
+
     def _prepare(self, obs_t, obs_y, query_t, context, obs_context, query_context, obs_mask):
         """Validate and batch the inputs of :meth:`predict`; returns tensors and ``single``."""
         obs_y = as_tensor("obs_y", obs_y, ndim=(2, 3), last_dim=self.d_y)
