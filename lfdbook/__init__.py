@@ -10,7 +10,8 @@ is checked by ``tests/test_layers.py`` with import-linter):
 plumbing
     :mod:`~lfdbook.validation` (argument checks), :mod:`~lfdbook.paths`,
     :mod:`~lfdbook.seeding`, :mod:`~lfdbook.profiles` (``smoke`` / ``quick`` / ``full``),
-    :mod:`~lfdbook.headless`, :mod:`~lfdbook.sources` (which code made a product),
+    :mod:`~lfdbook.headless`, :mod:`~lfdbook.jsonfile` (versioned JSON files),
+    :mod:`~lfdbook.sources` (which code made a product),
     :mod:`~lfdbook.cache` (the one train-or-load cache), :mod:`~lfdbook.runner` (the one job
     runner), :mod:`~lfdbook.results` (the results schema).
 :mod:`lfdbook.data`
