@@ -257,3 +257,25 @@ def test_paired_comparison_by_hand():
         ec.paired_comparison(a, b[:2], [2, 2, 3], (2, 3))
     with pytest.raises(ValueError, match="n_of"):
         ec.paired_comparison(a, b, [2, 3], (2, 3))
+
+
+def test_run_measures_recovered_lines_and_verdict_by_hand():
+    specs = [{"n_modes": 2, "seed": 0}, {"n_modes": 3, "seed": 0}, {"n_modes": 2, "seed": 1}]
+    evals = [{"heldout": {"gate": GATE}} for _ in specs]
+    ms = ec.run_measures(specs, evals)
+    assert [(m["n_modes"], m["seed"]) for m in ms] == [(2, 0), (3, 0), (2, 1)]
+    assert ms[0]["winners"] == ec.effective_experts(GATE, 0.1)["winners"]
+    with pytest.raises(ValueError, match="pair up"):
+        ec.run_measures(specs[:2], evals)
+    with pytest.raises(ValueError, match="split"):
+        ec.run_measures(specs, evals, split="test")
+    lines = ec.recovered_lines([[0, 1], [0, 1, 2], [1]], [2, 3, 2], (0, 1), (2, 3), "rule 1")
+    assert lines == ["modes seed 0 seed 1   (recovered K, rule 1)",
+                     "    2      2      1",
+                     "    3      3"]
+    with pytest.raises(ValueError, match="keeps and n_of"):
+        ec.recovered_lines([[0]], [2, 3], (0,), (2, 3), "rule 1")
+    assert ec.verdict({"ratio": 1.234, "p": 0.2}) == ("no significant difference "
+                                                      "(MAD ratio 1.23, p = 0.2)")
+    assert ec.verdict({"ratio": 1.5, "p": 0.01}) == "worse (MAD ratio 1.50, p = 0.01)"
+    assert ec.verdict({"ratio": 0.5, "p": 0.001}) == "better (MAD ratio 0.50, p = 0.001)"
