@@ -5,6 +5,7 @@
 * :mod:`~lfdbook.models.cnep` -- CNEP: a gate and several experts (thesis Chapter 4).
 * :mod:`~lfdbook.models.pemp` -- PEMP: CNMP with the positional encoding (thesis Chapter 5).
 * :mod:`~lfdbook.models.registry` -- a model's ``config()`` back into the model.
+* :mod:`~lfdbook.models.sizing` -- parameter counts and the widths that match a budget.
 
 Models depend on torch and :mod:`lfdbook.validation` only; they know nothing of data sets,
 training loops or chapters.
