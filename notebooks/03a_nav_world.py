@@ -206,7 +206,7 @@ print(f"path length on the {len(both)} scenes both solved: A* + EB {np.mean(pl['
       f" SFM {np.mean(pl['SFM']):.2f} m (Welch p = {t.pvalue:.3g}, Hedges' g = {t.hedges_g:.2f})")
 astar_ok = sum(ep.success and not ep.collision for ep in results["A* + EB"])
 if PROFILE != "smoke":
-    assert astar_ok >= 0.95 * n, astar_ok  # the issue's bar: 95% without collision
+    assert astar_ok >= 0.95 * n, astar_ok  # >= 95 % of tasks reached, no collision
 
 # %%
 i = next(i for i in range(n) if results["SFM"][i].success)

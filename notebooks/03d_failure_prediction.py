@@ -318,7 +318,7 @@ for method in detectors:
     print(f"{method:16s}{cells}{100 * np.mean(false_alarm[method]):13.2f} %")
 
 if PROFILE != "smoke":
-    # the bar (ROC AUC >= 0.95 on the OOD states) and the documented false-alarm rate;
+    # the detector's target (ROC AUC >= 0.95 on the OOD states) and the documented false-alarm rate;
     # margins from real runs (quick, seed 0: AUC >= 0.9999 on every set, 1.4 % false alarms)
     for s in ood:
         assert np.mean(auc["RND"][s]) >= 0.95, (s, auc["RND"][s])
