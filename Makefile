@@ -17,6 +17,10 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.lfdbook-installed
 PROFILE ?= quick
 PYTEST_ARGS ?=
+# make test runs pytest on two workers (pytest-xdist), one torch thread each; each test file stays on
+# one worker and the notebooks go first (tests/conftest.py).  PYTEST_WORKERS=0 runs it serially.
+PYTEST_WORKERS ?= 2
+PYTEST_XDIST = $(if $(filter 0,$(PYTEST_WORKERS)),,-n $(PYTEST_WORKERS) --dist loadgroup --no-loadscope-reorder)
 
 # MathJax for offline math, from the npm registry at setup time (pinned and checked).
 MATHJAX_VERSION := 3.2.2
@@ -60,7 +64,7 @@ book: setup
 	$(PY) -m lfdbook.book.harness book --profile $(PROFILE) --out book
 
 test: setup
-	scripts/offline $(PY) -m pytest $(PYTEST_ARGS)
+	scripts/offline $(PY) -m pytest $(PYTEST_XDIST) $(PYTEST_ARGS)
 
 lab: setup
 	JUPYTERLAB_SETTINGS_DIR=$(CURDIR)/.jupyter/lab/user-settings \

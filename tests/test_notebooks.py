@@ -12,7 +12,7 @@ import pytest
 from lfdbook.book import harness
 from lfdbook.profiles import get_profile
 
-from .conftest import NOTEBOOK_TIMES
+from .conftest import record_notebook_time
 
 SMOKE = get_profile("smoke")
 NOTEBOOKS = harness.discover_notebooks()
@@ -24,7 +24,7 @@ def test_there_are_notebooks_to_run():
 
 @pytest.mark.notebook
 @pytest.mark.parametrize("source", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
-def test_notebook_runs_in_smoke_profile_within_budget(source):
+def test_notebook_runs_in_smoke_profile_within_budget(source, request):
     reuse = os.environ.get("LFDBOOK_REUSE_EXECUTED") == "1"
     failure = None
     try:
@@ -34,7 +34,7 @@ def test_notebook_runs_in_smoke_profile_within_budget(source):
     if failure:
         pytest.fail(failure, pytrace=False)
     if rec.executed:
-        NOTEBOOK_TIMES.append((source.name, SMOKE.name, rec.wall_s, SMOKE.budget_s))
+        record_notebook_time(request.node, source.name, SMOKE.name, rec.wall_s, SMOKE.budget_s)
         assert rec.wall_s <= SMOKE.budget_s, (
             f"{source.name} took {rec.wall_s:.1f} s under PROFILE=smoke; budget {SMOKE.budget_s} s"
         )
