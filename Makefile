@@ -20,6 +20,8 @@ PYTEST_ARGS ?=
 # make test runs pytest on two workers (pytest-xdist), one torch thread each; each test file stays on
 # one worker and the notebooks go first (tests/conftest.py).  PYTEST_WORKERS=0 runs it serially.
 PYTEST_WORKERS ?= 2
+# make book executes two notebooks at a time (one torch thread each); BOOK_JOBS=1 runs them in turn.
+BOOK_JOBS ?= 2
 PYTEST_XDIST = $(if $(filter 0,$(PYTEST_WORKERS)),,-n $(PYTEST_WORKERS) --dist loadgroup --no-loadscope-reorder)
 
 # MathJax for offline math, from the npm registry at setup time (pinned and checked).
@@ -61,7 +63,7 @@ $(MATHJAX):
 mathjax: $(MATHJAX)
 
 book: setup
-	$(PY) -m lfdbook.book.harness book --profile $(PROFILE) --out book
+	$(PY) -m lfdbook.book.harness book --profile $(PROFILE) --out book --jobs $(BOOK_JOBS)
 
 test: setup
 	scripts/offline $(PY) -m pytest $(PYTEST_XDIST) $(PYTEST_ARGS)

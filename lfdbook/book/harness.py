@@ -3,10 +3,14 @@
 ``make book``, ``make test`` and ``make reproduce`` all go through this module, so a notebook runs
 the same way everywhere::
 
-    python -m lfdbook.book.harness execute --profile smoke          # every notebook, changed ones
-    only python -m lfdbook.book.harness book --profile quick --out book  # execute, stage,
-    jupyter-book build python -m lfdbook.book.harness check                            # hygiene
-    checks, no execution
+    python -m lfdbook.book.harness execute --profile smoke    # every notebook (changed ones only)
+    python -m lfdbook.book.harness book --profile quick --out book --jobs 2   # execute, build
+    python -m lfdbook.book.harness check                      # hygiene checks, no execution
+
+Both ``execute`` and ``book`` run every notebook even when one fails (``book`` builds the site
+with the failed pages showing their error) and exit non-zero at the end, naming each failed
+notebook and its failing cell.  ``--jobs 2`` executes two notebooks at a time, one torch thread
+each.
 
 Executed notebooks go to ``build/executed/<profile>/`` (never into ``notebooks/``).  A notebook is
 re-executed only when its *fingerprint* changed: a hash of its source, the source of the
@@ -177,6 +181,7 @@ class ExecutionRecord:
     output: Path
     wall_s: float
     executed: bool  # False when the cached output was still valid
+    error: str | None = None  # set by execute_all(keep_going=True) for a notebook that failed
 
 
 def executed_dir(profile: str, build_dir: Path = BUILD_DIR) -> Path:
@@ -267,18 +272,60 @@ def _record_wall_time(output: Path, wall_s: float, profile: str) -> None:
     nbformat.write(nb, str(output))
 
 
-def execute_all(profile: str, *, build_dir: Path = BUILD_DIR, force: bool = False,
-                names: list[str] | None = None) -> list[ExecutionRecord]:
-    """Execute every discovered notebook (or those in ``names``) that changed; print wall times."""
-    records = []
-    for source in discover_notebooks():
-        if names and source.stem not in names:
-            continue
+def _execute_job(job: tuple) -> ExecutionRecord:
+    """One notebook of :func:`execute_all` (top-level, so that a worker process can run it)."""
+    source, profile, build_dir, force, keep_going = job
+    try:
         rec = execute_notebook(source, profile, build_dir=build_dir, force=force)
-        state = f"{rec.wall_s:6.1f} s" if rec.executed else "   cached"
-        print(f"[lfdbook] {profile:5s} {state}  {source.name}", flush=True)
-        records.append(rec)
-    return records
+    except (NotebookExecutionError, NotebookCheckError) as exc:
+        if not keep_going:
+            raise
+        output = executed_dir(profile, build_dir) / f"{Path(source).stem}.ipynb"
+        rec = ExecutionRecord(Path(source).stem, output, 0.0, executed=True, error=str(exc))
+        print(f"[lfdbook] {profile:5s}   FAILED  {Path(source).name}", flush=True)
+        return rec
+    state = f"{rec.wall_s:6.1f} s" if rec.executed else "   cached"
+    print(f"[lfdbook] {profile:5s} {state}  {Path(source).name}", flush=True)
+    return rec
+
+
+def execute_all(profile: str, *, build_dir: Path = BUILD_DIR, force: bool = False,
+                names: list[str] | None = None, jobs: int = 1,
+                keep_going: bool = False) -> list[ExecutionRecord]:
+    """Execute every discovered notebook (or those in ``names``) that changed; print wall times.
+
+    Parameters
+    ----------
+    jobs
+        Notebooks executed at a time, through :func:`lfdbook.runner.run_jobs`; with ``jobs > 1``
+        each runs in its own worker process and its kernel on one torch thread.  ``1`` runs them
+        one after another in this process, with the kernel's threads left alone.
+    keep_going
+        Execute every notebook even when one fails: a failed notebook's record carries the error
+        (its executed copy, with the traceback, is kept for the book) instead of raising.
+    """
+    from lfdbook.runner import run_jobs
+    from lfdbook.validation import check_bool, check_positive_int
+
+    prof = get_profile(profile)
+    jobs = check_positive_int("jobs", jobs)
+    check_bool("keep_going", keep_going)
+    sources_ = [s for s in discover_notebooks() if not names or s.stem in names]
+    if not sources_:
+        return []
+    work = [(s, prof.name, Path(build_dir), force, keep_going) for s in sources_]
+    return run_jobs(_execute_job, work, processes=jobs, threads=1 if jobs > 1 else None,
+                    desc=f"{prof.name} notebooks", progress=jobs > 1)
+
+
+def failure_summary(records: list[ExecutionRecord]) -> str:
+    """One paragraph per failed notebook (its failing cell and error); empty when none failed."""
+    failed = [r for r in records if r.error]
+    if not failed:
+        return ""
+    lines = [f"{len(failed)} notebook(s) failed:"]
+    lines += [f"  - {r.name}: {r.error}" for r in failed]
+    return "\n".join(lines)
 
 
 # -- the book -------------------------------------------------------------------------------
@@ -330,10 +377,16 @@ def stage_book(profile: str, *, build_dir: Path = BUILD_DIR) -> Path:
 
 
 def build_book(profile: str = DEFAULT_PROFILE, *, out: Path | None = None,
-               build_dir: Path = BUILD_DIR, force: bool = False) -> Path:
-    """Execute what changed, stage, and run ``jupyter-book build``; return ``index.html``."""
+               build_dir: Path = BUILD_DIR, force: bool = False, jobs: int = 1) -> Path:
+    """Execute what changed, stage, and run ``jupyter-book build``; return ``index.html``.
+
+    Every notebook is executed even when one fails, and the book is built with the failed pages
+    showing their error; then :class:`NotebookExecutionError` names every failed notebook and its
+    failing cell.  ``jobs`` notebooks run at a time (see :func:`execute_all`).
+    """
     prof = get_profile(profile)
-    execute_all(prof.name, build_dir=build_dir, force=force)
+    records = execute_all(prof.name, build_dir=build_dir, force=force, jobs=jobs,
+                          keep_going=True)
     stage = stage_book(prof.name, build_dir=build_dir)
     out = Path(out) if out is not None else stage
     jb = Path(sys.executable).parent / "jupyter-book"
@@ -347,6 +400,9 @@ def build_book(profile: str = DEFAULT_PROFILE, *, out: Path | None = None,
         raise RuntimeError(f"jupyter-book build failed (exit {proc.returncode})")
     index = out / "_build" / "html" / "index.html"
     print(f"[lfdbook] book built in {time.perf_counter() - start:.1f} s: {index}", flush=True)
+    failures = failure_summary(records)
+    if failures:
+        raise NotebookExecutionError(f"the book was built, but {failures}")
     return index
 
 
@@ -359,6 +415,8 @@ def main(argv: list[str] | None = None) -> int:
         p.add_argument("--profile", default=DEFAULT_PROFILE)
         p.add_argument("--force", action="store_true", help="re-execute even if unchanged")
         p.add_argument("--build-dir", type=Path, default=BUILD_DIR)
+        p.add_argument("--jobs", type=int, default=1,
+                       help="notebooks executed at a time, one torch thread each (default: 1)")
         if name == "execute":
             p.add_argument("names", nargs="*", help="notebook names (default: all)")
         else:
@@ -378,10 +436,14 @@ def main(argv: list[str] | None = None) -> int:
         return 1 if problems else 0
     try:
         if args.command == "execute":
-            execute_all(args.profile, build_dir=args.build_dir, force=args.force,
-                        names=args.names or None)
+            records = execute_all(args.profile, build_dir=args.build_dir, force=args.force,
+                                  names=args.names or None, jobs=args.jobs, keep_going=True)
+            failures = failure_summary(records)
+            if failures:
+                raise NotebookExecutionError(failures)
         else:
-            build_book(args.profile, out=args.out, build_dir=args.build_dir, force=args.force)
+            build_book(args.profile, out=args.out, build_dir=args.build_dir, force=args.force,
+                       jobs=args.jobs)
     except (NotebookExecutionError, NotebookCheckError, ValueError) as exc:
         print(f"[lfdbook] error: {exc}", file=sys.stderr)
         return 1
