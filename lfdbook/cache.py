@@ -41,7 +41,8 @@ from lfdbook import paths
 from lfdbook.sources import source_digest
 
 __all__ = ["CACHE_DIR", "KEY_FILE", "cache_key", "canonical_json", "data_digest", "entry_parts",
-           "entry_path", "is_cached", "train_or_load"]
+           "entry_path", "is_cached", "list_entries", "pack_entries", "train_or_load",
+           "unpack_entries"]
 
 #: The root of every cache (``build/cache``); each chapter keeps its entries in a sub-folder.
 CACHE_DIR = paths.CACHE_DIR
@@ -265,3 +266,68 @@ def train_or_load(name: str, key_parts: Mapping, build: Callable[[], T], *,
         if tmp.exists():
             shutil.rmtree(tmp, ignore_errors=True)
     return product
+
+
+# -- moving entries between machines ------------------------------------------------------------
+def list_entries(root: str | Path) -> set[str]:
+    """The finished entries under ``root`` (folders holding a :data:`KEY_FILE`), as paths
+    relative to ``root`` (POSIX); empty when ``root`` does not exist."""
+    root = Path(root)
+    if not root.is_dir():
+        return set()
+    return {p.parent.relative_to(root).as_posix() for p in root.rglob(KEY_FILE)
+            if not p.parent.name.startswith(".")}
+
+
+def pack_entries(root: str | Path, names: Iterable[str]) -> bytes:
+    """The entries ``names`` of :func:`list_entries` under ``root`` as one gzipped tar (bytes),
+    so that a worker on another machine can send what it trained back to the driver."""
+    import io
+    import tarfile
+
+    root = Path(root)
+    buf = io.BytesIO()
+    with tarfile.open(fileobj=buf, mode="w:gz") as tar:
+        for name in sorted(names):
+            tar.add(root / name, arcname=name)
+    return buf.getvalue()
+
+
+def unpack_entries(payload: bytes, root: str | Path) -> list[str]:
+    """Write the entries of a :func:`pack_entries` payload under ``root``; returns the ones
+    written.  An entry that ``root`` already holds is kept as it is, and each new one appears
+    at once (unpacked beside it, then renamed into place), as :func:`train_or_load` writes."""
+    import io
+    import tarfile
+
+    if not isinstance(payload, (bytes, bytearray)):
+        raise TypeError(f"payload must be bytes, got {type(payload).__name__}")
+    root = Path(root)
+    written = []
+    with tarfile.open(fileobj=io.BytesIO(payload), mode="r:gz") as tar:
+        members = tar.getmembers()
+        names = sorted({m.name.rsplit("/", 1)[0] for m in members
+                        if m.name.endswith("/" + KEY_FILE) or m.name == KEY_FILE})
+        for name in names:
+            target = root / name
+            if (target / KEY_FILE).is_file():
+                continue
+            target.parent.mkdir(parents=True, exist_ok=True)
+            tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp",
+                                        dir=target.parent))
+            try:
+                prefix = name + "/"
+                mine = [m for m in members if m.name.startswith(prefix)]
+                for m in mine:
+                    m = m.replace(name=m.name[len(prefix):])
+                    tar.extract(m, tmp, filter="data")
+                try:
+                    os.rename(tmp, target)
+                    written.append(name)
+                except OSError:  # written meanwhile by someone else: keep theirs
+                    if not (target / KEY_FILE).is_file():
+                        raise
+            finally:
+                if tmp.exists():
+                    shutil.rmtree(tmp, ignore_errors=True)
+    return written

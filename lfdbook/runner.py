@@ -17,8 +17,17 @@ Every experiment grid of the book (trainings over methods, seeds and data sets) 
   product cached returns at once.
 
 The engine is an :class:`concurrent.futures.Executor` (``submit`` a job, gather its future):
-:func:`process_executor` makes the local pool; another engine (a cluster's executor) can be passed
-as ``executor`` without touching the callers.
+
+* ``local`` (the default): :class:`SerialExecutor` or :func:`process_executor`, as above;
+* ``ray``: :class:`RayExecutor`, every job a Ray task of one CPU.  Chosen by ``engine="ray"``
+  or, without touching the callers, by the environment: ``LFDBOOK_RUNNER=ray`` (``make
+  reproduce RUNNER=ray``) starts a local Ray instance sized to the machine, and with
+  ``RAY_ADDRESS`` set it joins that cluster instead.  ``processes`` is then the cluster's
+  business.  A job's cache entries written on another machine come back to the driver's cache
+  folder, so a cluster run leaves the same files as a local one; a worker that dies loses only
+  the jobs it was running (Ray retries them), and a re-run finds the finished ones in the cache.
+
+Any other :class:`~concurrent.futures.Executor` can be passed as ``executor``.
 """
 
 from __future__ import annotations
@@ -28,11 +37,19 @@ import multiprocessing as mp
 import os
 import sys
 from collections.abc import Callable, Iterable
+from pathlib import Path
 from typing import TypeVar
 
-from lfdbook.validation import check_positive_int
+from lfdbook import paths
+from lfdbook.validation import check_choice, check_positive_int
 
-__all__ = ["SerialExecutor", "process_executor", "run_jobs", "set_threads"]
+__all__ = ["ENGINES", "RUNNER_ENV", "RayExecutor", "SerialExecutor", "process_executor",
+           "ray_init", "run_jobs", "selected_engine", "set_threads"]
+
+#: The engines :func:`run_jobs` knows.
+ENGINES = ("local", "ray")
+#: The environment variable that picks the engine when a caller does not (``local`` by default).
+RUNNER_ENV = "LFDBOOK_RUNNER"
 
 J = TypeVar("J")
 R = TypeVar("R")
@@ -87,6 +104,130 @@ def process_executor(processes: int, threads: int | None = 1) -> cf.ProcessPoolE
                                   initializer=set_threads, initargs=(threads,))
 
 
+def selected_engine(engine: str | None = None) -> str:
+    """``engine``, or the one :data:`RUNNER_ENV` names, or ``"local"``."""
+    if engine is None:
+        engine = os.environ.get(RUNNER_ENV, "").strip().lower() or "local"
+        if engine not in ENGINES:
+            raise ValueError(f"{RUNNER_ENV} must be one of {list(ENGINES)}, got {engine!r}")
+        return engine
+    return check_choice("engine", engine, ENGINES)
+
+
+# -- Ray --------------------------------------------------------------------------------------
+def ray_init(address: str | None = None, *, num_cpus: int | None = None) -> dict:
+    """Connect to Ray once per process; returns the cluster's resources.
+
+    With ``address`` (or ``RAY_ADDRESS`` in the environment) this joins that cluster; otherwise
+    it starts a local instance with ``num_cpus`` CPUs (default: every core), bound to loopback
+    and without the dashboard, so it starts offline in a few seconds.  A process already
+    connected (e.g. to a test's cluster) stays as it is.
+    """
+    import ray
+
+    if not ray.is_initialized():
+        address = address or os.environ.get("RAY_ADDRESS") or None
+        if address is not None:
+            if not isinstance(address, str):
+                raise TypeError(f"address must be a string, got {type(address).__name__}")
+            ray.init(address=address, log_to_driver=False)
+        else:
+            os.environ.setdefault("RAY_AUTH_MODE", "disabled")  # a private local instance
+            cpus = ((os.cpu_count() or 1) if num_cpus is None
+                    else check_positive_int("num_cpus", num_cpus))
+            ray.init(num_cpus=cpus, include_dashboard=False, log_to_driver=False,
+                     _node_ip_address="127.0.0.1")
+    return ray.cluster_resources()
+
+
+def _ray_task(fn, args, kwargs, threads, driver):
+    """One job on a Ray worker: run it on ``threads`` threads and, when this worker's cache
+    folder is not the driver's (another machine), send the entries it wrote back with the
+    result.  Returns ``(result, node_id, payload or None)``."""
+    import socket
+
+    import ray
+
+    from lfdbook import cache
+
+    set_threads(threads)
+    root = Path(paths.CACHE_DIR)
+    same = (socket.gethostname(), str(root.resolve())) == tuple(driver)
+    before = None if same else cache.list_entries(root)
+    result = fn(*args, **kwargs)
+    payload = None
+    if not same:
+        new = cache.list_entries(root) - before
+        payload = cache.pack_entries(root, new) if new else None
+    return result, ray.get_runtime_context().get_node_id(), payload
+
+
+class RayExecutor(cf.Executor):
+    """An :class:`~concurrent.futures.Executor` whose jobs are Ray tasks of one CPU each.
+
+    Parameters
+    ----------
+    address
+        A Ray cluster to join (default: ``RAY_ADDRESS``, else a local instance; see
+        :func:`ray_init`).
+    threads
+        Torch threads of each task.
+    max_retries
+        How often Ray re-runs a task whose worker died (Ray's default, 3).
+
+    ``node_ids`` lists the Ray node of every finished job, in the order they finished.
+    """
+
+    def __init__(self, address: str | None = None, *, threads: int | None = 1,
+                 max_retries: int = 3):
+        import ray
+
+        self.threads = None if threads is None else check_positive_int("threads", threads)
+        if isinstance(max_retries, bool) or not isinstance(max_retries, int) or max_retries < 0:
+            raise ValueError(f"max_retries must be a non-negative integer, got {max_retries!r}")
+        ray_init(address)
+        self._task = ray.remote(_ray_task).options(num_cpus=1, max_retries=max_retries)
+        import socket
+
+        self._driver = (socket.gethostname(), str(Path(paths.CACHE_DIR).resolve()))
+        self._refs: list = []
+        self.node_ids: list[str] = []
+
+    def submit(self, fn, /, *args, **kwargs):
+        from lfdbook import cache
+
+        ref = self._task.remote(fn, args, kwargs, self.threads, self._driver)
+        self._refs.append(ref)
+        out: cf.Future = cf.Future()
+
+        def finished(inner: cf.Future) -> None:
+            try:
+                result, node, payload = inner.result()
+                if payload is not None:
+                    cache.unpack_entries(payload, paths.CACHE_DIR)
+            except BaseException as exc:  # noqa: BLE001 - handed to the caller
+                out.set_exception(exc)
+                return
+            self.node_ids.append(node)
+            out.set_result(result)
+
+        ref.future().add_done_callback(finished)
+        return out
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        """Cancel the jobs not finished (with ``cancel_futures``); Ray itself stays up for the
+        next grid of this process."""
+        if cancel_futures:
+            import ray
+
+            for ref in self._refs:
+                try:
+                    ray.cancel(ref)
+                except Exception:  # noqa: BLE001 - finished already, or gone with its worker
+                    pass
+        self._refs = []
+
+
 def _raise_failed(future: cf.Future, i: int, jobs: list, desc: str) -> None:
     exc = future.exception()
     if exc is not None:
@@ -96,7 +237,7 @@ def _raise_failed(future: cf.Future, i: int, jobs: list, desc: str) -> None:
 
 def run_jobs(fn: Callable[[J], R], jobs: Iterable[J], *, processes: int = 1,
              threads: int | None = 1, desc: str = "jobs", progress: bool = True,
-             executor: cf.Executor | None = None) -> list[R]:
+             executor: cf.Executor | None = None, engine: str | None = None) -> list[R]:
     """``[fn(job) for job in jobs]``, in worker processes; results in the order of ``jobs``.
 
     Parameters
@@ -115,6 +256,9 @@ def run_jobs(fn: Callable[[J], R], jobs: Iterable[J], *, processes: int = 1,
     executor
         Run on this :class:`~concurrent.futures.Executor` instead (``processes`` and
         ``threads`` are then the executor's business); it is not shut down.
+    engine
+        ``"local"`` or ``"ray"`` (:class:`RayExecutor`, ``processes`` ignored) when no
+        ``executor`` is given; default: :data:`RUNNER_ENV`, else ``"local"``.
 
     Raises
     ------
@@ -138,7 +282,9 @@ def run_jobs(fn: Callable[[J], R], jobs: Iterable[J], *, processes: int = 1,
     from tqdm.auto import tqdm
 
     own = executor is None
-    if own:
+    if own and selected_engine(engine) == "ray":
+        executor = RayExecutor(threads=threads)
+    elif own:
         n = min(processes, len(jobs))
         executor = SerialExecutor(threads) if n == 1 else process_executor(n, threads)
     bar = tqdm(total=len(jobs), desc=desc, unit="job", disable=not progress)

@@ -315,7 +315,7 @@ def execute_all(profile: str, *, build_dir: Path = BUILD_DIR, force: bool = Fals
         return []
     work = [(s, prof.name, Path(build_dir), force, keep_going) for s in sources_]
     return run_jobs(_execute_job, work, processes=jobs, threads=1 if jobs > 1 else None,
-                    desc=f"{prof.name} notebooks", progress=jobs > 1)
+                    desc=f"{prof.name} notebooks", progress=jobs > 1, engine="local")
 
 
 def failure_summary(records: list[ExecutionRecord]) -> str:
