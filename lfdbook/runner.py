@@ -43,8 +43,8 @@ from typing import TypeVar
 from lfdbook import paths
 from lfdbook.validation import check_choice, check_positive_int
 
-__all__ = ["ENGINES", "RUNNER_ENV", "RayExecutor", "SerialExecutor", "process_executor",
-           "ray_init", "run_jobs", "selected_engine", "set_threads"]
+__all__ = ["ENGINES", "RUNNER_ENV", "RayExecutor", "SerialExecutor", "make_executor",
+           "process_executor", "ray_init", "run_jobs", "selected_engine", "set_threads"]
 
 #: The engines :func:`run_jobs` knows.
 ENGINES = ("local", "ray")
@@ -228,6 +228,18 @@ class RayExecutor(cf.Executor):
         self._refs = []
 
 
+def make_executor(processes: int = 1, threads: int | None = 1, *,
+                  engine: str | None = None) -> cf.Executor:
+    """The executor :func:`run_jobs` would use: a :class:`RayExecutor` for the ``ray`` engine
+    (:func:`selected_engine`), else :class:`SerialExecutor` for one process or
+    :func:`process_executor`.  For a caller that runs several grids on the same workers (shut
+    it down when done)."""
+    processes = check_positive_int("processes", processes)
+    if selected_engine(engine) == "ray":
+        return RayExecutor(threads=threads)
+    return SerialExecutor(threads) if processes == 1 else process_executor(processes, threads)
+
+
 def _raise_failed(future: cf.Future, i: int, jobs: list, desc: str) -> None:
     exc = future.exception()
     if exc is not None:
@@ -282,11 +294,8 @@ def run_jobs(fn: Callable[[J], R], jobs: Iterable[J], *, processes: int = 1,
     from tqdm.auto import tqdm
 
     own = executor is None
-    if own and selected_engine(engine) == "ray":
-        executor = RayExecutor(threads=threads)
-    elif own:
-        n = min(processes, len(jobs))
-        executor = SerialExecutor(threads) if n == 1 else process_executor(n, threads)
+    if own:
+        executor = make_executor(min(processes, len(jobs)), threads, engine=engine)
     bar = tqdm(total=len(jobs), desc=desc, unit="job", disable=not progress)
     try:
         futures = []

@@ -60,7 +60,7 @@ from lfdbook.chapters.common import (
 from lfdbook.data.demonstrations import Demonstrations
 from lfdbook.evaluation import cnep_protocol, protocols
 from lfdbook.evaluation.stats import compare_methods
-from lfdbook.models.cnep import CNEP
+from lfdbook.models.cnep import CNEP, LossWeights
 from lfdbook.models.cnp import CNMP
 from lfdbook.models.sizing import n_params
 from lfdbook.profiles import get_profile
@@ -97,11 +97,13 @@ def recipe_for(dataset: str) -> dict:
     return dict(RECIPES["unimodal" if dataset == "unimodal" else "default"])
 
 
-def make_model(method: str, dataset: str, n_experts: int | None = None):
+def make_model(method: str, dataset: str, n_experts: int | None = None,
+               weights: tuple[float, float, float] | None = None):
     """The network of ``method`` (one of :data:`NEURAL_METHODS`) for ``dataset``.
 
     ``n_experts`` defaults to :data:`DEFAULT_EXPERTS`; for CNMP it is the CNEP whose parameter
-    count the CNMP matches.
+    count the CNMP matches.  ``weights``: a CNEP's three loss coefficients ``(a1, a2, a3)`` of
+    Eq. 4.2 instead of the author's (the coefficient search).
     """
     spec = cnep_protocol.dataset_spec(dataset)
     n_steps = spec().n_steps
@@ -111,7 +113,8 @@ def make_model(method: str, dataset: str, n_experts: int | None = None):
         return CNMP(d_y=1, encoder_widths=ENCODER_WIDTHS, latent_dim=LATENT_DIM,
                     decoder_widths=(matched_cnmp_width(k, n_steps),), phase=phase_for(n_steps))
     if method in VARIANT_WEIGHTS:
-        return make_cnep(k, n_steps, method)
+        return make_cnep(k, n_steps, method,
+                         None if weights is None else LossWeights(*map(float, weights)))
     raise ValueError(f"method must be one of {list(NEURAL_METHODS)}, got {method!r}")
 
 
@@ -140,7 +143,9 @@ def train_job(job: dict, *, progress: bool = False, keep_model: bool = False,
     """Train and score one network described by ``job``.
 
     ``job``: ``method`` (:data:`NEURAL_METHODS`), ``dataset``, ``n_iters``, ``seed`` and
-    optionally ``n_experts``.  Returns the job's keys plus ``n_params``, ``wall_s`` (training
+    optionally ``n_experts`` and ``weights`` (a CNEP's loss coefficients; such a job is also
+    scored on the validation via-point tests, ``val_mad``, which is what the coefficient search
+    reads).  Returns the job's keys plus ``n_params``, ``wall_s`` (training
     only), per-test ``mad``/``mse`` (and ``moe_mad``/``moe_mse``, ``routing`` and ``usage`` for
     a CNEP), the loss ``history`` and, with ``gate_every``, ``gate_trace``: the mean gate
     probabilities of each mode's validation demonstrations every ``gate_every`` iterations.
@@ -154,7 +159,7 @@ def train_job(job: dict, *, progress: bool = False, keep_model: bool = False,
     if job["method"] == "Stable MP":
         return _train_stable_mp(job, train, tests, progress=progress, keep_model=keep_model)
     seed_everything(job["seed"])
-    model = make_model(job["method"], job["dataset"], job.get("n_experts"))
+    model = make_model(job["method"], job["dataset"], job.get("n_experts"), job.get("weights"))
     is_cnep = isinstance(model, CNEP)
     trace = {"iters": [], "gate": []}
     gate_rng_seed = 11
@@ -175,6 +180,8 @@ def train_job(job: dict, *, progress: bool = False, keep_model: bool = False,
     out = dict(job, n_params=n_params(model), wall_s=wall, **score_model(model, train, tests))
     out["examples"] = [np.asarray(model.predict(t.obs_t, t.obs_y, train.t).mean)[:, 0].tolist()
                        for t in tests[:N_EXAMPLES]]
+    if "weights" in job:
+        out["val_mad"] = score_model(model, train, validation_tests(job["dataset"]))["mad"]
     if is_cnep:
         moe = score_model(model, train, tests, mode="moe")
         out["moe_mad"], out["moe_mse"] = moe["mad"], moe["mse"]
@@ -212,7 +219,7 @@ def check_job(job) -> dict:
     missing = {"method", "dataset", "n_iters", "seed"} - set(job)
     if missing:
         raise ValueError(f"job lacks {sorted(missing)}: {job}")
-    unknown = set(job) - {"method", "dataset", "n_iters", "seed", "n_experts"}
+    unknown = set(job) - {"method", "dataset", "n_iters", "seed", "n_experts", "weights"}
     if unknown:
         raise ValueError(f"job has unknown keys {sorted(unknown)}")
     if job["method"] not in TRAINED_METHODS:
@@ -223,6 +230,14 @@ def check_job(job) -> dict:
                seed=check_seed(job["seed"]))
     if "n_experts" in job:
         out["n_experts"] = check_positive_int("job['n_experts']", job["n_experts"])
+    if "weights" in job:
+        w = job["weights"]
+        if job["method"] != "CNEP":
+            raise ValueError(f"job['weights'] is for method 'CNEP', got {job['method']!r}")
+        if isinstance(w, (str, bytes)) or not hasattr(w, "__len__") or len(w) != 3:
+            raise ValueError(f"job['weights'] must be three loss coefficients, got {w!r}")
+        lw = LossWeights(*map(float, w))  # (ValueError for a negative one)
+        out["weights"] = [lw.rec, lw.batch, lw.ind]
     return out
 
 
@@ -282,7 +297,8 @@ def job_name(job: dict) -> str:
     """A readable prefix of a job's cache entry (dataset, method, K, seed, iterations)."""
     job = check_job(job)
     k = f"K{job['n_experts']}_" if "n_experts" in job else ""
-    return f"{job['dataset']}_{job['method']}_{k}s{job['seed']}_{job['n_iters']}"
+    w = "w" + "-".join(f"{v:.4g}" for v in job["weights"]) + "_" if "weights" in job else ""
+    return f"{job['dataset']}_{job['method']}_{k}{w}s{job['seed']}_{job['n_iters']}"
 
 
 def job_cache_key(job: dict, data: JobData | None = None) -> dict:
@@ -299,7 +315,8 @@ def job_cache_key(job: dict, data: JobData | None = None) -> dict:
     config = None
     if job["method"] != "Stable MP":
         with torch.random.fork_rng(devices=[]):  # building a network draws from the RNG
-            config = make_model(job["method"], job["dataset"], job.get("n_experts")).config()
+            config = make_model(job["method"], job["dataset"], job.get("n_experts"),
+                                job.get("weights")).config()
     return {"job": job, "config": config, "recipe": data.recipe,
             "data": data_digest([(d.Y, d.t, d.labels) for d in (data.train, data.val)],
                                 data.tests)}
@@ -652,6 +669,135 @@ def all_jobs(profile: str) -> list[dict]:
                 seen.add(key)
                 out.append(job)
     return out
+
+
+# -- the loss coefficients: a search with Optuna --------------------------------------------------
+#: Where the search is done: the multimodal set of Table 4.1, CNEP with K = 4 (the author's
+#: coefficients came from a sweep; Section 4.3.2 names Weights & Biases).
+SEARCH_DATASET = "multimodal"
+#: Ranges of the three coefficients of Eq. 4.2 (before the rescaling by K): the author's values
+#: lie well inside.  Adam is almost blind to a common scale of the loss, so what the search
+#: really sets are the two ratios a2/a1 and a3/a1.
+SEARCH_SPACE = {"rec": (1.0, 30.0), "batch": (0.0, 20.0), "ind": (0.0, 20.0)}
+#: The search's study (Optuna's SQLite storage): an interrupted search resumes from it.
+SEARCH_STORAGE = CACHE_DIR / "coefficient_search.sqlite3"
+
+
+def search_job(weights, n_iters: int, seed: int = 0) -> dict:
+    """The training of one trial: CNEP on :data:`SEARCH_DATASET` with ``weights``."""
+    return check_job({"method": "CNEP", "dataset": SEARCH_DATASET, "n_iters": n_iters,
+                      "seed": seed, "weights": list(weights)})
+
+
+def search_distributions() -> dict:
+    """Optuna's distributions of :data:`SEARCH_SPACE` (``rec`` on a log scale)."""
+    from optuna.distributions import FloatDistribution
+
+    return {k: FloatDistribution(lo, hi, log=(k == "rec")) for k, (lo, hi) in SEARCH_SPACE.items()}
+
+
+def search_coefficients(n_trials: int, *, n_iters: int, seed: int = 0, sampler_seed: int = 0,
+                        batch: int = 2, storage: str | Path | None = SEARCH_STORAGE,
+                        study_name: str | None = None, cache_dir: str | Path | None = CACHE_DIR,
+                        engine: str | None = None, progress: bool = True):
+    """Search CNEP's loss coefficients with Optuna's TPE sampler; returns the study.
+
+    Each trial trains CNEP on :data:`SEARCH_DATASET` for ``n_iters`` iterations (training seed
+    ``seed``) with the trial's coefficients and scores the mean via-point MAD on the
+    *validation* tests (:func:`validation_tests`; the test set is never looked at).  Trials run
+    ``batch`` at a time as jobs of :func:`lfdbook.runner.run_jobs` (``engine="ray"`` or
+    ``LFDBOOK_RUNNER=ray`` spreads them over a Ray cluster), each cached like every training of
+    the chapter.  The study lives in the SQLite file ``storage`` (``None``: in memory), so a
+    search that stopped resumes: trials left unfinished are run again with their coefficients,
+    and the sampler's seed for each new trial is ``sampler_seed`` plus its number, so a resumed
+    search suggests what the uninterrupted one would have.  Stops at ``n_trials`` finished
+    trials.
+    """
+    import optuna
+    from optuna.trial import TrialState
+
+    from lfdbook.runner import make_executor, run_jobs
+
+    n_trials = check_positive_int("n_trials", n_trials)
+    n_iters = check_positive_int("n_iters", n_iters)
+    batch = check_positive_int("batch", batch)
+    seed, sampler_seed = check_seed(seed), check_seed(sampler_seed)
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    if storage is not None:
+        Path(storage).parent.mkdir(parents=True, exist_ok=True)
+        storage = f"sqlite:///{Path(storage)}"
+    name = study_name or f"cnep-coefficients-{SEARCH_DATASET}-{n_iters}-s{seed}-t{sampler_seed}"
+    study = optuna.create_study(study_name=name, storage=storage, direction="minimize",
+                                load_if_exists=True)
+    from tqdm.auto import tqdm
+
+    bar = tqdm(total=n_trials, desc="coefficient search", unit="trial", disable=not progress)
+    executor = make_executor(batch, 1, engine=engine)
+    try:
+        while True:
+            trials = study.get_trials(deepcopy=False)
+            done = sum(t.state == TrialState.COMPLETE for t in trials)
+            bar.n = min(done, n_trials)
+            bar.refresh()
+            if done >= n_trials:
+                break
+            todo = [(t.number, [t.params[k] for k in SEARCH_SPACE]) for t in trials
+                    if t.state == TrialState.RUNNING]  # left by a search that stopped
+            for _ in range(min(batch, n_trials - done) - len(todo)):
+                study.sampler = optuna.samplers.TPESampler(
+                    seed=sampler_seed + len(study.get_trials(deepcopy=False)),
+                    constant_liar=True)
+                trial = study.ask(search_distributions())
+                todo.append((trial.number, [trial.params[k] for k in SEARCH_SPACE]))
+            args = [(search_job(w, n_iters, seed), None if cache_dir is None else str(cache_dir))
+                    for _, w in todo]
+            results = run_jobs(_worker, args, executor=executor, desc="trials", progress=False)
+            for (number, _), res in zip(todo, results, strict=True):
+                study.tell(number, float(np.mean(res["val_mad"])))
+    finally:
+        bar.close()
+        executor.shutdown(cancel_futures=True)
+    return study
+
+
+def search_history(study) -> dict:
+    """The finished trials of a :func:`search_coefficients` study, in order: ``number``,
+    ``rec``/``batch``/``ind``, ``value`` (validation MAD), the running ``best`` and the best
+    trial's coefficients."""
+    from optuna.trial import TrialState
+
+    trials = [t for t in study.get_trials(deepcopy=False) if t.state == TrialState.COMPLETE]
+    if not trials:
+        raise ValueError("the study has no finished trial")
+    trials.sort(key=lambda t: t.number)
+    values = [float(t.value) for t in trials]
+    best = min(trials, key=lambda t: (t.value, t.number))
+    return {"number": [t.number for t in trials],
+            **{k: [float(t.params[k]) for t in trials] for k in SEARCH_SPACE},
+            "value": values, "best": np.minimum.accumulate(values).tolist(),
+            "best_weights": [float(best.params[k]) for k in SEARCH_SPACE],
+            "best_value": float(best.value), "best_number": best.number}
+
+
+def coefficient_jobs(found, n_iters: int, seeds) -> dict[str, list[dict]]:
+    """The comparison trainings: CNEP on :data:`SEARCH_DATASET` with the author's coefficients
+    (the Table 4.1 job itself, so its cache is shared) and with ``found``, per seed."""
+    found = [float(v) for v in found]
+    seeds = [check_seed(s) for s in seeds]
+    return {"author": [check_job({"method": "CNEP", "dataset": SEARCH_DATASET,
+                                  "n_iters": n_iters, "seed": s}) for s in seeds],
+            "found": [search_job(found, n_iters, s) for s in seeds]}
+
+
+def compare_coefficients(runs: dict[str, list[dict]]) -> dict:
+    """Test-set MAD of the author's against the found coefficients (per-seed means and
+    :func:`lfdbook.evaluation.stats.compare_methods` both ways)."""
+    author, found = runs["author"], runs["found"]
+    mad = {k: [float(np.mean(r["mad"])) for r in v] for k, v in runs.items()}
+    return {"mad": mad, "found_better": compare_methods([np.asarray(r["mad"]) for r in found],
+                                                        [np.asarray(r["mad"]) for r in author]),
+            "author_better": compare_methods([np.asarray(r["mad"]) for r in author],
+                                             [np.asarray(r["mad"]) for r in found])}
 
 
 def main(argv=None) -> int:

@@ -53,14 +53,18 @@ def phase_for(n_steps: int) -> PositionalEncoding:
     return PositionalEncoding(PE_DIM, step_index_scale(n_steps))
 
 
-def make_cnep(n_experts: int, n_steps: int, variant: str = "CNEP") -> CNEP:
-    """A CNEP of the thesis' synthetic sizes with ``variant``'s loss weights."""
+def make_cnep(n_experts: int, n_steps: int, variant: str = "CNEP",
+              weights: LossWeights | None = None) -> CNEP:
+    """A CNEP of the thesis' synthetic sizes with ``variant``'s loss weights (or ``weights``,
+    e.g. coefficients found by a search, instead)."""
     if variant not in VARIANT_WEIGHTS:
         raise ValueError(f"variant must be one of {sorted(VARIANT_WEIGHTS)}, got {variant!r}")
+    if weights is not None and not isinstance(weights, LossWeights):
+        raise TypeError(f"weights must be a LossWeights or None, got {type(weights).__name__}")
     return CNEP(d_y=1, n_experts=check_positive_int("n_experts", n_experts),
                 encoder_widths=ENCODER_WIDTHS, latent_dim=LATENT_DIM,
                 decoder_widths=EXPERT_WIDTHS, phase=phase_for(n_steps),
-                loss_weights=VARIANT_WEIGHTS[variant])
+                loss_weights=VARIANT_WEIGHTS[variant] if weights is None else weights)
 
 
 def matched_cnmp_width(n_experts: int, n_steps: int) -> int:
