@@ -61,6 +61,8 @@ def test_history_and_bad_input(tmp_path):
     h = cx.search_history(study)
     assert h["number"] == [0, 1] and h["best"] == list(np.minimum.accumulate(h["value"]))
     assert h["best_value"] == min(h["value"])
+    # the search starts from the author's coefficients
+    assert [h[k][0] for k in cx.SEARCH_SPACE] == [16.81, 10.672, 7.553]
     with pytest.raises(ValueError, match="n_trials"):
         cx.search_coefficients(0, storage=None, **TINY)
     with pytest.raises(ValueError, match="weights"):

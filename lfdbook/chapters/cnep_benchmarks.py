@@ -60,7 +60,7 @@ from lfdbook.chapters.common import (
 from lfdbook.data.demonstrations import Demonstrations
 from lfdbook.evaluation import cnep_protocol, protocols
 from lfdbook.evaluation.stats import compare_methods
-from lfdbook.models.cnep import CNEP, LossWeights
+from lfdbook.models.cnep import AUTHOR_COEFFICIENTS, CNEP, LossWeights
 from lfdbook.models.cnp import CNMP
 from lfdbook.models.sizing import n_params
 from lfdbook.profiles import get_profile
@@ -681,6 +681,13 @@ SEARCH_DATASET = "multimodal"
 SEARCH_SPACE = {"rec": (1.0, 30.0), "batch": (0.0, 20.0), "ind": (0.0, 20.0)}
 #: The search's study (Optuna's SQLite storage): an interrupted search resumes from it.
 SEARCH_STORAGE = CACHE_DIR / "coefficient_search.sqlite3"
+#: Notebook 06e's settings: trials, iterations per trial, and the comparison's budget and seeds
+#: (``full``: the Table 4.1 budget and seeds, so the author's runs are Table 4.1's own).
+SEARCH_PROFILES = {
+    "smoke": {"n_trials": 4, "trial_iters": 30, "compare_iters": 60, "seeds": (0,)},
+    "quick": {"n_trials": 16, "trial_iters": 800, "compare_iters": 4000, "seeds": (0,)},
+    "full": {"n_trials": 40, "trial_iters": 4000, "compare_iters": 30000, "seeds": (0, 1, 2)},
+}
 
 
 def search_job(weights, n_iters: int, seed: int = 0) -> dict:
@@ -709,9 +716,12 @@ def search_coefficients(n_trials: int, *, n_iters: int, seed: int = 0, sampler_s
     ``LFDBOOK_RUNNER=ray`` spreads them over a Ray cluster), each cached like every training of
     the chapter.  The study lives in the SQLite file ``storage`` (``None``: in memory), so a
     search that stopped resumes: trials left unfinished are run again with their coefficients,
-    and the sampler's seed for each new trial is ``sampler_seed`` plus its number, so a resumed
-    search suggests what the uninterrupted one would have.  Stops at ``n_trials`` finished
-    trials.
+    and the sampler's seed for each new trial is ``sampler_seed`` plus its number, so a search
+    resumed between two batches suggests what the uninterrupted one would have.  The study's
+    name holds the settings and a digest of this module's source (and of what it imports), so
+    changed code starts a new study.  Trial 0 is the author's coefficients
+    (:data:`lfdbook.models.cnep.AUTHOR_COEFFICIENTS`), so the search starts from them and its
+    best is never worse on validation.  Stops at ``n_trials`` finished trials.
     """
     import optuna
     from optuna.trial import TrialState
@@ -726,9 +736,14 @@ def search_coefficients(n_trials: int, *, n_iters: int, seed: int = 0, sampler_s
     if storage is not None:
         Path(storage).parent.mkdir(parents=True, exist_ok=True)
         storage = f"sqlite:///{Path(storage)}"
-    name = study_name or f"cnep-coefficients-{SEARCH_DATASET}-{n_iters}-s{seed}-t{sampler_seed}"
+    from lfdbook.sources import source_digest
+
+    name = study_name or (f"cnep-coefficients-{SEARCH_DATASET}-{n_iters}-s{seed}-t{sampler_seed}"
+                          f"-{source_digest(SOURCES)[:12]}")
     study = optuna.create_study(study_name=name, storage=storage, direction="minimize",
                                 load_if_exists=True)
+    if not study.get_trials(deepcopy=False):
+        study.enqueue_trial(dict(zip(SEARCH_SPACE, AUTHOR_COEFFICIENTS, strict=True)))
     from tqdm.auto import tqdm
 
     bar = tqdm(total=n_trials, desc="coefficient search", unit="trial", disable=not progress)
