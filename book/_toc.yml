@@ -47,6 +47,7 @@ parts:
           - file: executed/06b_global_cnep
           - file: executed/06c_local_velocity
           - file: executed/06d_expert_count
+          - file: executed/06e_coefficient_search
   - caption: Results
     chapters:
       - file: report

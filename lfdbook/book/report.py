@@ -40,6 +40,11 @@ BEYOND = {
         "How many experts?", "06d_expert_count",
         "Can the number of experts be read from the gate of a CNEP with too many experts, "
         "and pruned to the number of modes without losing accuracy (thesis Section 4.5)?"),
+    "beyond_coefficient_search": (
+        "CNEP's loss coefficients, searched again", "06e_coefficient_search",
+        "Do the loss coefficients an Optuna search finds on the validation via-point tests of "
+        "the multimodal set beat the author's (16.81, 10.672, 7.553, thesis Section 4.3.2) on "
+        "its test set?"),
 }
 
 
