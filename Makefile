@@ -3,7 +3,8 @@
 #   make book        execute changed notebooks (PROFILE=quick) and build book/_build/html
 #   make test        unit tests + every notebook under papermill (smoke) + the rendered book
 #   make lab         JupyterLab; the .py notebook sources open as notebooks
-#   make reproduce   every notebook with PROFILE=full (writes results/*.json)
+#   make reproduce   every notebook with PROFILE=full (writes results/*.json); RUNNER=ray
+#                    runs the trainings on Ray, NOTEBOOKS="04c_baxter_obstacle ..." picks some
 #   make lint        ruff over lfdbook, tests, notebooks, benchmarks
 #   make lock        re-resolve environment.lock from pyproject.toml (pip-compile)
 #   make clean       remove build products (keeps .venv and caches); make distclean: all
@@ -22,6 +23,11 @@ PYTEST_ARGS ?=
 PYTEST_WORKERS ?= 2
 # make book executes two notebooks at a time (one torch thread each); BOOK_JOBS=1 runs them in turn.
 BOOK_JOBS ?= 2
+# The engine of every grid of trainings (lfdbook.runner): local (the default) or ray (a local Ray
+# instance, or the cluster at RAY_ADDRESS); make reproduce NOTEBOOKS=... runs only those.
+RUNNER ?= local
+export LFDBOOK_RUNNER := $(RUNNER)
+NOTEBOOKS ?=
 PYTEST_XDIST = $(if $(filter 0,$(PYTEST_WORKERS)),,-n $(PYTEST_WORKERS) --dist loadgroup --no-loadscope-reorder)
 
 # MathJax for offline math, from the npm registry at setup time (pinned and checked).
@@ -37,7 +43,7 @@ export TQDM_MININTERVAL ?= 5
 .PHONY: help setup book test lab reproduce lint lock clean distclean mathjax
 
 help:
-	@sed -n '2,10p' Makefile | sed 's/^# \{0,1\}//'
+	@sed -n '2,11p' Makefile | sed 's/^# \{0,1\}//'
 
 $(STAMP): environment.lock environment.nodeps.lock pyproject.toml
 	@echo "[make] setting up $(VENV) from environment.lock"
@@ -74,7 +80,7 @@ lab: setup
 	$(VENV)/bin/jupyter lab --notebook-dir=$(CURDIR) $(if $(filter 0,$(shell id -u)),--allow-root) $(LAB_ARGS)
 
 reproduce: setup
-	$(PY) -m lfdbook.book.harness execute --profile full
+	$(PY) -m lfdbook.book.harness execute --profile full $(NOTEBOOKS)
 
 lint: setup
 	$(VENV)/bin/ruff check lfdbook tests notebooks benchmarks
