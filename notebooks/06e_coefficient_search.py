@@ -26,7 +26,7 @@
 # **Before this**: notebooks 04a (the CNEP and its loss) and 04b (the via-point protocol and
 # Table 4.1). Concepts: validation vs test split, Welch's t-test.
 #
-# **Time**: `quick` about 2 minutes on 2 cores (16 trials of 800 iterations, one seed);
+# **Time**: `quick` about 3 minutes on 2 cores (16 trials of 800 iterations, one seed);
 # `full` about 40 minutes (40 trials of 4,000 iterations, then 3 seeds × 30,000 iterations
 # for both sets of coefficients).
 # :::
@@ -144,10 +144,10 @@ fig.tight_layout()
 plt.show()
 
 # %% [markdown]
-# Left: each grey dot is a trial, the blue line the best so far. Right: the same trials by the
-# two ratios that matter, coloured by their error (darker is better). Most low-error trials
-# keep the batch-entropy ratio moderate, because a gate pushed too hard to spread itself
-# cannot specialise. The exact pattern depends on the budget.
+# Left: each grey dot is a trial, the blue line the best so far, the red line the author's
+# point. Right: the same trials by the two ratios that matter, coloured by their error (darker
+# is better), with the author's point as a star and the best trial as a cross. The first ten
+# trials are random draws; after that TPE samples near the dark points, so they cluster there.
 
 # %% [markdown]
 # ## The comparison on the test set
@@ -189,18 +189,24 @@ for label, res in (("found better: ", fb), ("author better:", ab)):
 # better" and "the author's point is better" are different claims. Welch's test compares the
 # per-seed means (three numbers a side under `full`, so it is weak); the Wilcoxon test pairs the
 # 50 tests, each averaged over seeds; "tests won" is the share of tests where that side's error
-# is lower. With one seed (`quick`) there is no Welch test, and the verdict below needs both.
+# is lower. With one seed (`quick`) there is no Welch test, and the verdict below rests on the
+# Wilcoxon test alone; with three (`full`) it needs both.
 
 # %%
-helped = bool(len(seeds) > 1 and fb["welch_p"] < 0.05 and fb["wilcoxon_p"] < 0.05)
-hurt = bool(len(seeds) > 1 and ab["welch_p"] < 0.05 and ab["wilcoxon_p"] < 0.05)
+def significant(res) -> bool:
+    """Both tests at p < 0.05 (only the Wilcoxon test over the tests with one seed)."""
+    return res["wilcoxon_p"] < 0.05 and (res["welch_p"] is None or res["welch_p"] < 0.05)
+
+
+helped, hurt = significant(fb), significant(ab)
 if helped:
     verdict = "the searched coefficients beat the author's on the test set"
 elif hurt:
     verdict = "the author's coefficients beat the searched ones on the test set"
 else:
     verdict = "no detectable difference between the searched and the author's coefficients"
-print(f"verdict ({PROFILE}, {len(seeds)} seed(s)): {verdict}")
+caveat = "" if len(seeds) > 1 else " (one seed: the Wilcoxon test over tests alone)"
+print(f"verdict ({PROFILE}, {len(seeds)} seed(s)): {verdict}{caveat}")
 assert not (helped and hurt)
 
 # %% [markdown]
