@@ -27,8 +27,8 @@
 # Table 4.1). Concepts: validation vs test split, Welch's t-test.
 #
 # **Time**: `quick` about 3 minutes on 2 cores (16 trials of 800 iterations, one seed);
-# `full` about 40 minutes (40 trials of 4,000 iterations, then 3 seeds × 30,000 iterations
-# for both sets of coefficients).
+# `full` 51 minutes here with other jobs on the cores (40 trials of 4,000 iterations, then
+# 3 seeds × 30,000 iterations for both sets of coefficients).
 # :::
 #
 # CNEP trains its gate and experts with a loss of three parts (thesis Eq. 4.2):
