@@ -210,12 +210,14 @@ print("constant columns (std < 1e-9 rad):", np.flatnonzero(spread < 1e-9).tolist
 # below are the plain NLL of the batches, logged alongside.
 
 # %%
-runs = {}
-for kind in ("CNMP", "PEMP"):
-    run = ux.train_ur10(kind, data, n_iters=cfg["n_iters"], size=cfg["size"], seed=SEED,
-                        **cfg["recipe"])
+train_seeds = [SEED + s for s in cfg["seeds"]]
+grid = ux.train_grid(data, ("CNMP", "PEMP"), train_seeds, n_iters=cfg["n_iters"],
+                     size=cfg["size"], **cfg["recipe"])
+for run in grid.values():
     run["pred"] = ux.heldout_predictions(run["model"], data)
-    runs[kind] = run
+runs = {kind: grid[(SEED, kind)] for kind in ("CNMP", "PEMP")}  # the figures show seed SEED
+print(f"training seeds {train_seeds}; the curves and figures below are those of seed {SEED}")
+for kind, run in runs.items():
     h = run["history"]
     print(f"{kind}: {run['n_params']} parameters, {cfg['n_iters']} iterations in "
           f"{run['wall_s']:.1f} s; final beta-NLL (beta = {run['model'].nll_beta:g}) "
@@ -305,6 +307,43 @@ if PROFILE != "smoke":
     assert frac["PEMP"] > frac["CNMP"], frac
 
 # %% [markdown]
+# ## Over training seeds
+#
+# One training run is one draw: the weights' initialisation and the batches depend on the seed.
+# The `full` profile trains both networks on three seeds (the same data and split) and tests
+# whether PEMP's held-out wrist-3 error is lower: a one-sided Welch's t-test on the per-seed
+# means (three against three, so it needs a large effect) and a one-sided Wilcoxon signed-rank
+# test over the four held-out demonstrations, each averaged over the seeds
+# (`lfdbook.evaluation.stats.compare_methods`). The other profiles train one seed, and the test
+# needs more than one.
+
+# %%
+per_seed = {kind: [ux.heldout_wrist3_mse(grid[(s, kind)]["pred"], data) for s in train_seeds]
+            for kind in ("CNMP", "PEMP")}
+seed_fraction = {kind: [float(ux.execute_predictions(grid[(s, kind)]["pred"], data)
+                              ["fraction"].mean()) if s != SEED else
+                        float(runs[kind]["execution"]["fraction"].mean()) for s in train_seeds]
+                 for kind in ("CNMP", "PEMP")}
+seed_test = ux.over_seeds(per_seed)
+print(f"{'method':6s} " + " ".join(f"{'seed ' + str(s):>10s}" for s in train_seeds)
+      + f" {'mean':>8s}   cap-turn fraction per seed")
+for kind in ("CNMP", "PEMP"):
+    print(f"{kind:6s} " + " ".join(f"{v:10.4f}" for v in seed_test["per_seed"][kind])
+          + f" {np.mean(seed_test['per_seed'][kind]):8.4f}   "
+          + str([round(f, 3) for f in seed_fraction[kind]]))
+print(f"PEMP / CNMP {seed_test['ratio']:.3f}; Welch p (one-sided) {seed_test['welch_p']}; "
+      f"Wilcoxon p over the {len(data.test_idx)} held-out tests "
+      f"{seed_test['wilcoxon_p']:.4f}; tests won by PEMP {seed_test['tests_won']:.0%}")
+if len(train_seeds) > 1:
+    assert max(seed_test["per_seed"]["PEMP"]) < min(seed_test["per_seed"]["CNMP"]), seed_test
+
+# %% [markdown]
+# The table gives each seed's mean wrist-3 error (rad²) and cap-turn fraction. With three seeds
+# the ranking holds on every seed, and Welch's test over the per-seed means is the evidence the
+# results file records; the Wilcoxon test can go no lower than $1/16 = 0.0625$ with four
+# held-out demonstrations, so it cannot be significant at 5 % however large the effect.
+
+# %% [markdown]
 # ## Plain NLL against beta-NLL (`full` profile)
 #
 # Why the networks above do not train on the thesis' loss: the same PEMP on all seven columns,
@@ -341,15 +380,20 @@ if PROFILE == "full":
 
     out = Path(lfdbook.__file__).resolve().parent.parent / "results"
     rows = []
-    for row in table:
-        per_test_mse = ux.heldout_wrist3_mse(runs[row["method"]]["pred"], data)
-        rows.append(ResultRow.over_seeds(row["method"], ux.DATASET, "heldout_wrist3_mse",
-                                         per_test_mse.tolist()))
-        rows.append(ResultRow.over_seeds(row["method"], ux.DATASET, "cap_turn_fraction",
-                                         runs[row["method"]]["execution"]["fraction"].tolist()))
-    rows.append(ResultRow("PEMP vs CNMP", ux.DATASET, "claim", float(claim), 0.0, 1))
+    for kind in ("CNMP", "PEMP"):  # one number per training seed
+        rows.append(ResultRow.over_seeds(kind, ux.DATASET, "heldout_wrist3_mse",
+                                         seed_test["per_seed"][kind]))
+        rows.append(ResultRow.over_seeds(kind, ux.DATASET, "cap_turn_fraction",
+                                         seed_fraction[kind]))
+    rows.append(ResultRow("PEMP vs CNMP", ux.DATASET, "wrist3_welch_p", seed_test["welch_p"],
+                          0.0, len(train_seeds)))
+    rows.append(ResultRow("PEMP vs CNMP", ux.DATASET, "wrist3_wilcoxon_p",
+                          seed_test["wilcoxon_p"], 0.0, len(data.test_idx)))
+    claim = claim and seed_test["welch_p"] < 0.05
+    rows.append(ResultRow("PEMP vs CNMP", ux.DATASET, "claim", float(claim), 0.0,
+                          len(train_seeds)))
     wall = time.perf_counter() - notebook_start
-    path = ExperimentResult("ur10_bottle", PROFILE, [SEED], rows, wall,
+    path = ExperimentResult("ur10_bottle", PROFILE, train_seeds, rows, wall,
                             "make reproduce (notebooks/05c_ur10_bottle.py, PROFILE=full)").save(out)
     print("wrote", path.name)
 

@@ -54,11 +54,15 @@ UR10_RECIPE = {"batch_size": 16, "n_max": 20, "m_max": 100, "lr": 1e-3}
 
 #: What each notebook profile runs.
 UR10_PROFILES = {
-    "smoke": {"n_demos": 8, "n_steps": 200, "n_iters": 150, "size": "small",
+    "smoke": {"n_demos": 8, "n_steps": 200, "n_iters": 150, "size": "small", "seeds": (0,),
               "recipe": {"batch_size": 6, "n_max": 10, "m_max": 40}},
-    "quick": {"n_demos": 20, "n_steps": 400, "n_iters": 3500, "size": "thesis", "recipe": {}},
-    "full": {"n_demos": 20, "n_steps": 400, "n_iters": 8000, "size": "thesis", "recipe": {}},
+    "quick": {"n_demos": 20, "n_steps": 400, "n_iters": 3500, "size": "thesis", "seeds": (0,),
+              "recipe": {}},
+    "full": {"n_demos": 20, "n_steps": 400, "n_iters": 8000, "size": "thesis",
+             "seeds": (0, 1, 2), "recipe": {}},
 }
+#: ``seeds`` are offsets: the training seeds of a run are ``SEED + s`` (the data seed is
+#: ``SEED``), so the first training seed is always the notebook's ``SEED``.
 
 
 @dataclass(frozen=True)
@@ -166,6 +170,48 @@ def train_ur10(kind: str, data: UR10Dataset, *, n_iters: int, size: str = "mediu
     return {"kind": kind, "model": model, "history": history,
             "wall_s": time.perf_counter() - start,
             "n_params": n_params(model)}
+
+
+def _train_job(job: tuple) -> dict:
+    """One training of :func:`train_grid` (a top-level function, so that it pickles)."""
+    kind, data, seed, kwargs = job
+    return train_ur10(kind, data, seed=seed, **kwargs)
+
+
+def train_grid(data: UR10Dataset, kinds, seeds, *, n_iters: int, size: str = "medium",
+               processes: int = 1, **kwargs) -> dict:
+    """Train every kind for every seed through :func:`lfdbook.runner.run_jobs`.
+
+    Returns ``{(seed, kind): run}`` with the runs of :func:`train_ur10`; ``kwargs`` go to it
+    (``nll_beta``, recipe settings).  ``processes=1`` (default) trains in this process.
+    """
+    from lfdbook.runner import run_jobs
+
+    kinds = [str(k) for k in kinds]
+    seeds = [check_seed(s) for s in seeds]
+    if not kinds or not seeds:
+        raise ValueError("kinds and seeds must be non-empty")
+    jobs = [(k, data, s, dict(kwargs, n_iters=n_iters, size=size)) for s in seeds for k in kinds]
+    runs = run_jobs(_train_job, jobs, processes=processes, desc="trainings", progress=False)
+    return {(job[2], job[0]): run for job, run in zip(jobs, runs, strict=True)}
+
+
+def over_seeds(per_seed: dict, a: str = "PEMP", b: str = "CNMP") -> dict:
+    """Does ``a`` have the lower held-out wrist-3 error than ``b`` over the training seeds?
+
+    ``per_seed`` maps a kind to a list (one entry per seed) of per-test errors
+    (:func:`heldout_wrist3_mse`).  Returns :func:`lfdbook.evaluation.stats.compare_methods`
+    (one-sided Welch's t-test on the per-seed means, ``None`` with one seed; Wilcoxon over the
+    held-out tests averaged over seeds) plus the per-seed means of each kind.
+    """
+    from lfdbook.evaluation.stats import compare_methods
+
+    for kind in (a, b):
+        if kind not in per_seed or not per_seed[kind]:
+            raise ValueError(f"per_seed needs per-test errors of {kind!r}")
+    out = compare_methods(per_seed[a], per_seed[b])
+    out["per_seed"] = {k: [float(np.mean(x)) for x in v] for k, v in per_seed.items()}
+    return out
 
 
 def heldout_predictions(model, data: UR10Dataset, obs_steps=(0,)) -> np.ndarray:
