@@ -39,6 +39,7 @@ parts:
           - file: executed/05a_pemp_from_scratch
           - file: executed/05b_adroit_hammer
           - file: executed/05c_ur10_bottle
+          - file: executed/05d_ur10_real
   - caption: Beyond the thesis
     chapters:
       - file: chapters/06_beyond

@@ -45,7 +45,7 @@ LAYERS: tuple[Layer, ...] = (
     Layer("training", "Training", "One ``fit`` for every model: the context-target sampler, the "
           "training history, checkpoints and resuming.", ("lfdbook.training",)),
     Layer("data", "Data", "The demonstrations container and the data sets of the book: synthetic, "
-          "periodic and toy sets.", _package("lfdbook.data")),
+          "periodic and toy sets, and the real UR10's recordings.", _package("lfdbook.data")),
     Layer("evaluation", "Evaluation", "How a model is scored and two methods compared: via-point "
           "and periodic protocols and the statistics.", _package("lfdbook.evaluation")),
     Layer("baselines", "Baselines", "The methods the neural primitives are compared with: ProMP, "

@@ -132,4 +132,7 @@ TARGETS: list[Target] = [
            "rhythmically; ProMP strikes once and loses the grasp"),
     Target("ur10_bottle", "Figures 5.8-5.9", "PEMP vs CNMP", "ur10_bottle_opening", "claim",
            "PEMP reproduces the periodic wrist turning of the demonstrations better than CNMP"),
+    Target("ur10_real", "Figures 5.8-5.9 (real UR10 recordings)", "PEMP vs CNMP",
+           "ur10_real_bottle_opening", "claim",
+           "PEMP models the rhythmic wrist-3 data of the real recordings better than CNMP"),
 ]

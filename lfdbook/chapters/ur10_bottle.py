@@ -3,7 +3,9 @@
 * :func:`ur10_dataset` records the seeded demonstrations of :func:`lfdbook.sim.ur10.demonstrate`
   (``c`` in 3..6 twist cycles, context ``g = c / 6``) and splits them into a fixed training
   and held-out set (one held-out demonstration per cycle count);
-* :func:`train_ur10` trains one CNMP or PEMP on the normalised training set;
+* :func:`train_ur10` trains one CNMP or PEMP on the normalised training set, :func:`train_grid`
+  several over seeds, and :func:`over_seeds` tests PEMP against CNMP over them (the training,
+  prediction and test code is shared with Chapter 5d in :mod:`lfdbook.chapters.common`);
 * :func:`heldout_predictions` conditions a model on the start point of each held-out
   demonstration plus its context and predicts the whole ``(n_steps, 7)`` trajectory;
 * :func:`heldout_wrist3_mse` is the held-out error on wrist 3 (definition in its docstring);
@@ -25,12 +27,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lfdbook.chapters.common import make_periodic_model
+from lfdbook.chapters.common import (
+    UR10_NLL_BETA,
+    UR10_RECIPE,  # noqa: F401  (re-exported: the recipe of this chapter)
+    compare_over_seeds,
+    make_periodic_model,
+    start_predictions,
+    train_periodic,
+    train_periodic_grid,
+)
 from lfdbook.data.demonstrations import Demonstrations, Normaliser
-from lfdbook.models.sizing import n_params
-from lfdbook.seeding import check_seed, seed_everything
+from lfdbook.seeding import check_seed
 from lfdbook.sim import ur10
-from lfdbook.training import cosine_schedule, fit
 from lfdbook.validation import check_positive_int
 
 #: The data set's name in :mod:`lfdbook.book.targets` and ``results/``.
@@ -43,14 +51,10 @@ CYCLE_COUNTS = (3, 4, 5, 6)
 WRIST3 = 5
 
 #: The loss of both networks: the beta-NLL of Seitzer et al. (2022) with beta = 1
-#: (:func:`lfdbook.models.cnp.beta_nll`).  With the thesis' plain NLL (beta = 0) the five exactly
-#: constant joint columns get std at the floor and mean gradients ~ 1/std^2, which swamp the
-#: shared weights; neither network then learns wrist 3 (shown in the notebook).
-NLL_BETA = 1.0
-
-#: Training recipe shared by both models (Adam at 1e-3, as in
-#:mod:`lfdbook.chapters.pemp_from_scratch`).
-UR10_RECIPE = {"batch_size": 16, "n_max": 20, "m_max": 100, "lr": 1e-3}
+#: (:data:`lfdbook.chapters.common.UR10_NLL_BETA`).  With the thesis' plain NLL (beta = 0) the
+#: five exactly constant joint columns get std at the floor and mean gradients ~ 1/std^2, which
+#: swamp the shared weights; neither network then learns wrist 3 (shown in the notebook).
+NLL_BETA = UR10_NLL_BETA
 
 #: What each notebook profile runs.
 UR10_PROFILES = {
@@ -140,78 +144,34 @@ def make_ur10_model(kind: str, size: str = "medium", n_steps: int = 400, d_y: in
 
 
 def train_ur10(kind: str, data: UR10Dataset, *, n_iters: int, size: str = "medium",
-               seed: int = 0, log_every: int = 25, progress: bool = False,
-               nll_beta: float = NLL_BETA, cosine: bool = True, **recipe) -> dict:
+               seed: int = 0, **kwargs) -> dict:
     """Train one model on ``data.train``; returns ``model, history, wall_s, n_params``.
 
-    The model outputs all seven columns.  The initial weights and the batch sampler are seeded
-    with ``seed``; ``recipe`` overrides :data:`UR10_RECIPE`.  ``nll_beta`` is the loss
-    (:func:`make_ur10_model`; 0 = the thesis' plain NLL, which fails here, see the notebook).
-    ``cosine`` decays the learning rate along :func:`lfdbook.training.cosine_schedule` (the
-    same for both models).
+    :func:`lfdbook.chapters.common.train_periodic` on the normalised training set: all seven
+    columns, the initial weights and the batch sampler seeded with ``seed``, ``kwargs`` its
+    settings (``nll_beta``: 0 = the thesis' plain NLL, which fails here, see the notebook;
+    ``cosine``; recipe overrides of :data:`UR10_RECIPE`).
     """
     if not isinstance(data, UR10Dataset):
         raise TypeError(f"data must be a UR10Dataset, got {type(data).__name__}")
-    unknown = set(recipe) - set(UR10_RECIPE)
-    if unknown:
-        raise ValueError(f"unknown recipe settings {sorted(unknown)}; expected some of "
-                         f"{sorted(UR10_RECIPE)}")
-    n_iters = check_positive_int("n_iters", n_iters)
-    seed_everything(check_seed(seed))
-    train = data.train
-    model = make_ur10_model(kind, size, data.demos.n_steps, train.d_y, nll_beta=nll_beta)
-    settings = dict(UR10_RECIPE, **recipe)
-    settings["batch_size"] = min(settings["batch_size"], len(data.train_idx))
-    start = time.perf_counter()
-    history = fit(model, train, None, n_iters=n_iters, seed=seed, log_every=log_every,
-                  progress=progress, lr_schedule=cosine_schedule() if cosine else None,
-                  **settings)
-    model.eval()
-    return {"kind": kind, "model": model, "history": history,
-            "wall_s": time.perf_counter() - start,
-            "n_params": n_params(model)}
-
-
-def _train_job(job: tuple) -> dict:
-    """One training of :func:`train_grid` (a top-level function, so that it pickles)."""
-    kind, data, seed, kwargs = job
-    return train_ur10(kind, data, seed=seed, **kwargs)
+    return train_periodic(kind, data.train, n_iters=n_iters, size=size, seed=seed, **kwargs)
 
 
 def train_grid(data: UR10Dataset, kinds, seeds, *, n_iters: int, size: str = "medium",
                processes: int = 1, **kwargs) -> dict:
-    """Train every kind for every seed through :func:`lfdbook.runner.run_jobs`.
+    """Train every kind for every seed (:func:`lfdbook.chapters.common.train_periodic_grid`).
 
-    Returns ``{(seed, kind): run}`` with the runs of :func:`train_ur10`; ``kwargs`` go to it
-    (``nll_beta``, recipe settings).  ``processes=1`` (default) trains in this process.
+    Returns ``{(seed, kind): run}`` with the runs of :func:`train_ur10`.
     """
-    from lfdbook.runner import run_jobs
-
-    kinds = [str(k) for k in kinds]
-    seeds = [check_seed(s) for s in seeds]
-    if not kinds or not seeds:
-        raise ValueError("kinds and seeds must be non-empty")
-    jobs = [(k, data, s, dict(kwargs, n_iters=n_iters, size=size)) for s in seeds for k in kinds]
-    runs = run_jobs(_train_job, jobs, processes=processes, desc="trainings", progress=False)
-    return {(job[2], job[0]): run for job, run in zip(jobs, runs, strict=True)}
+    if not isinstance(data, UR10Dataset):
+        raise TypeError(f"data must be a UR10Dataset, got {type(data).__name__}")
+    return train_periodic_grid(data.train, kinds, seeds, n_iters=n_iters, size=size,
+                               processes=processes, **kwargs)
 
 
 def over_seeds(per_seed: dict, a: str = "PEMP", b: str = "CNMP") -> dict:
-    """Does ``a`` have the lower held-out wrist-3 error than ``b`` over the training seeds?
-
-    ``per_seed`` maps a kind to a list (one entry per seed) of per-test errors
-    (:func:`heldout_wrist3_mse`).  Returns :func:`lfdbook.evaluation.stats.compare_methods`
-    (one-sided Welch's t-test on the per-seed means, ``None`` with one seed; Wilcoxon over the
-    held-out tests averaged over seeds) plus the per-seed means of each kind.
-    """
-    from lfdbook.evaluation.stats import compare_methods
-
-    for kind in (a, b):
-        if kind not in per_seed or not per_seed[kind]:
-            raise ValueError(f"per_seed needs per-test errors of {kind!r}")
-    out = compare_methods(per_seed[a], per_seed[b])
-    out["per_seed"] = {k: [float(np.mean(x)) for x in v] for k, v in per_seed.items()}
-    return out
+    """Held-out wrist-3 errors over seeds (:func:`lfdbook.chapters.common.compare_over_seeds`)."""
+    return compare_over_seeds(per_seed, a, b)
 
 
 def heldout_predictions(model, data: UR10Dataset, obs_steps=(0,)) -> np.ndarray:
@@ -219,22 +179,9 @@ def heldout_predictions(model, data: UR10Dataset, obs_steps=(0,)) -> np.ndarray:
 
     Each held-out demonstration is observed at the step indices ``obs_steps`` (default: only
     its start point) and its context ``g``; the model is queried at every step and predicts
-    all seven columns (the held joints too).
+    all seven columns (the held joints too); :func:`lfdbook.chapters.common.start_predictions`.
     """
-    steps = np.asarray(obs_steps, int)
-    if steps.ndim != 1 or steps.size == 0:
-        raise ValueError("obs_steps must be a non-empty list of step indices")
-    if steps.min() < 0 or steps.max() >= data.demos.n_steps:
-        raise ValueError(f"obs_steps must lie in 0..{data.demos.n_steps - 1}")
-    test = data.test
-    y = data.normaliser.transform(test.Y[:, steps])
-    if getattr(model, "d_y", None) != test.d_y:
-        raise ValueError(f"model must output the {test.d_y} columns of the data set, got "
-                         f"{getattr(model, 'd_y', None)}")
-    b = test.n_demos
-    pred = model.predict(np.tile(test.t[steps], (b, 1)), y, np.tile(test.t, (b, 1)),
-                         context=test.context)
-    return data.normaliser.inverse(pred.mean)
+    return start_predictions(model, data.test, data.normaliser, obs_steps)
 
 
 def heldout_wrist3_mse(pred: np.ndarray, data: UR10Dataset) -> np.ndarray:

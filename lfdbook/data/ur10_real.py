@@ -16,8 +16,8 @@ every recording, concatenated:
 * ``offsets`` (int64, ``(R + 1,)``): recording ``r`` is rows ``offsets[r]:offsets[r + 1]``;
 * ``names``: the CSV file names.
 
-The CSVs' ``Time`` column (a millisecond counter, within 8 ms of the time stamps) and the constant ``gripper_force``
-column (-1 throughout) are left out.
+The CSVs' ``Time`` column (a millisecond counter, within 8 ms of the time stamps) and the
+constant ``gripper_force`` column (-1 throughout) are left out.
 
 On top of the file:
 
