@@ -36,8 +36,8 @@
 # the beta-NLL); the Gaussian NLL of a conditional neural process (notebook 02); forward
 # kinematics and unit quaternions.
 #
-# **Time**: the `quick` profile ran in 220 s on one core of this book's 2-core build machine
-# (smoke: under 30 s).
+# **Time**: the `quick` profile ran in 135 s on one core of this book's 2-core build machine
+# (smoke: 18 s; `full`: about 20 minutes).
 # ```
 
 # %% tags=["parameters"]
@@ -165,6 +165,20 @@ print(f"{data.demos!r}; held out (two per turn count): recordings {data.test_idx
 # $t \in [0, 1]$ runs from the first twist to the end of the last return. Two recordings of
 # each turn count are held out (16 train, 8 test), drawn with the seed.
 #
+# The networks see the columns normalised with the training set's mean and standard deviation,
+# with one exception: a column that spreads by less than `ur.MIN_SCALE` = 0.01 rad is only
+# centred. The five held joints spread by about $10^{-4}$ rad over the training set (sensor
+# noise, and the grasp differing by fractions of a milliradian between runs); divided by that,
+# the noise would become targets as large as wrist 3's strokes. Notebook 05c's held joints are
+# exactly constant and are treated the same way.
+
+# %%
+spread = data.demos.Y[data.train_idx].reshape(-1, 7).std(axis=0)
+print("std of each column over the training set (rad; the gripper in [0, 1]):",
+      [f"{v:.1e}" for v in spread])
+print("normaliser scale:", [f"{v:.2g}" for v in data.normaliser.scale])
+assert np.all(data.normaliser.scale[:5] == 1.0) and np.all(data.normaliser.scale[5:] < 1.0)
+#
 # ## The thesis' recipe, and ours
 #
 # **The thesis** (Section 5.3.3): 20 recordings of 8 dimensions ("7-dimensional joints and
@@ -191,7 +205,9 @@ print(f"{data.demos!r}; held out (two per turn count): recordings {data.test_idx
 #    then keeps the networks from learning wrist 3.
 # 6. Both networks, and the contextual ProMP of notebook 05a that we add, are conditioned on
 #    the start point of a held-out recording and its $g = c/6$, and predict all steps.
-# 7. Three training seeds in `quick` and `full` (the thesis trained one of each), held-out
+# 7. The normaliser only centres the held joints (above); the section "Unit-variance
+#    normalisation against centring" at the end measures what scaling them would do.
+# 8. Three training seeds in `quick` and `full` (the thesis trained one of each), held-out
 #    mean squared error in radians², and a significance test over the seeds.
 
 # %% [markdown]
@@ -278,14 +294,17 @@ for other, t in tests.items():
           f"{t['tests_won']:.0%}")
 
 # %% [markdown]
-# All three methods are far below the flat prediction (the last line before the tests), so
-# each of them reproduces the twisting. The two tests compare PEMP with the others: Welch's
-# t-test over the per-seed means asks whether the gap is larger than the spread between
-# training seeds, the Wilcoxon signed-rank test over the eight held-out recordings (each
-# averaged over seeds) whether PEMP wins recording by recording. The real recordings are
-# nearly identical within a turn count (one scripted controller), so a ProMP that has one
-# mixture component per count has an easy task: it only has to reproduce each count's mean
-# shape. What the numbers say about the thesis' claim is in "The claims" below.
+# The flat prediction (the line before the tests) is the yardstick: a method near it has not
+# learned the strokes at all. In our `quick` and `full` runs PEMP's error was a small fraction
+# of it on every seed, while CNMP's stayed close to it: with linear time and the same budget,
+# CNMP predicts little more than each recording's mean angle and smooths the strokes away.
+# The two tests compare PEMP with the others: Welch's t-test over
+# the per-seed means asks whether the gap is larger than the spread between training seeds,
+# the Wilcoxon signed-rank test over the eight held-out recordings (each averaged over seeds)
+# whether PEMP wins recording by recording. The contextual ProMP is the most accurate of the
+# three here. The real recordings are nearly identical within a turn count (one scripted
+# controller), so a ProMP with one mixture component per count has an easy task: it only has
+# to reproduce each count's mean shape, which 30 basis functions per column can.
 
 # %% [markdown]
 # ## Figure 5.9
@@ -388,9 +407,9 @@ plt.show()
 # The thesis' claim for Figure 5.9: PEMP models the rhythmic wrist-3 data better than CNMP. We
 # state it as: PEMP's held-out wrist-3 error, averaged over the training seeds, is lower than
 # CNMP's, with a one-sided Welch p-value below 0.05 over the seeds. The check prints the
-# outcome whichever way it comes out; under `quick` and `full` the notebook asserts only what
-# held for every seed we tried (the kinematics, the replay of the recordings, and that all
-# methods beat the flat prediction).
+# outcome whichever way it comes out; under `quick` and `full` the notebook asserts what held
+# for every seed we tried: PEMP's and the ProMP's errors are well below the flat prediction,
+# and PEMP's is below CNMP's.
 
 # %%
 w3_mean = {kind: float(np.mean([e["wrist3"].mean() for e in per]))
@@ -400,7 +419,32 @@ claim = bool(w3_mean["PEMP"] < w3_mean["CNMP"] and welch is not None and welch <
 print(f"PEMP {w3_mean['PEMP']:.5f} vs CNMP {w3_mean['CNMP']:.5f} rad^2 (Welch p {welch}); "
       f"ProMP {w3_mean['ProMP']:.5f}: the thesis' claim holds here: {claim}")
 if PROFILE != "smoke":
-    assert max(w3_mean.values()) < 0.5 * flat, (w3_mean, flat)
+    assert w3_mean["PEMP"] < 0.25 * flat and w3_mean["ProMP"] < 0.1 * flat, (w3_mean, flat)
+    assert w3_mean["PEMP"] < w3_mean["CNMP"], w3_mean
+
+# %% [markdown]
+# ## Unit-variance normalisation against centring (`full` profile)
+#
+# Why the held joints are only centred: PEMP trained exactly as above (same size, seed and
+# loss) for a quarter of the iterations, once on the data normalised to unit variance in every
+# column (`min_scale=1e-8`, as notebook 05a normalises) and once as above.
+
+# %%
+if PROFILE == "full":
+    n_short = cfg["n_iters"] // 4
+    evidence = {}
+    for label, scale in (("unit variance", 1e-8), ("held joints centred", ur.MIN_SCALE)):
+        d_b = ur.real_dataset(cfg["n_steps"], split_seed=SEED, recordings=recordings,
+                              min_scale=scale)
+        run_b = common.train_periodic("PEMP", d_b.train, n_iters=n_short, size=cfg["size"],
+                                      seed=SEED, **cfg["recipe"])
+        evidence[label] = ur.heldout_errors(ur.network_predictions(run_b["model"], d_b),
+                                            d_b)["wrist3"]
+        print(f"PEMP, {label}, {n_short} iterations: held-out wrist-3 MSE "
+              f"{evidence[label].mean():.4f} rad^2")
+    print(f"flat prediction {flat:.4f} rad^2; unit variance / centred: "
+          f"{evidence['unit variance'].mean() / evidence['held joints centred'].mean():.1f}")
+    assert evidence["held joints centred"].mean() < evidence["unit variance"].mean(), evidence
 
 # %% [markdown]
 # ## Saving the results (`full` profile)
@@ -431,6 +475,9 @@ if PROFILE == "full":
     for src, frac in cap_fraction.items():
         rows.append(ResultRow.over_seeds(f"replay {src}", ur.DATASET, "cap_turn_fraction",
                                          frac.tolist()))
+    for label, e in evidence.items():
+        rows.append(ResultRow(f"PEMP ({label}, {n_short} iterations)", ur.DATASET,
+                              "heldout_wrist3_mse", float(e.mean()), 0.0, 1))
     rows.append(ResultRow("PEMP vs CNMP", ur.DATASET, "claim", float(claim), 0.0,
                           len(train_seeds)))
     command = "make reproduce (notebooks/05d_ur10_real.py, PROFILE=full)"

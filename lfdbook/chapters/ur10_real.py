@@ -26,7 +26,7 @@ from lfdbook.chapters.common import start_predictions
 from lfdbook.data import ur10_real
 from lfdbook.data.demonstrations import Demonstrations, Normaliser
 from lfdbook.seeding import check_seed
-from lfdbook.validation import check_positive_int
+from lfdbook.validation import check_positive_float, check_positive_int
 
 #: The data set's name in :mod:`lfdbook.book.targets` and ``results/``.
 DATASET = "ur10_real_bottle_opening"
@@ -38,6 +38,12 @@ WRIST3 = ur10_real.WRIST3
 JOINT_COLUMNS = slice(0, 6)
 #: Held-out recordings per turn count.
 TEST_PER_COUNT = 2
+#: Smallest scale of the normaliser (rad): a column whose spread over the training set is below
+#: it is only centred.  The five held joints spread by about 1e-4 rad (sensor noise and the
+#: grasp's mrad-level differences); scaled to unit variance, that noise would become targets as
+#: large as wrist 3's strokes and the networks would hardly learn wrist 3 (shown in notebook
+#: 05d).  Notebook 05c's held joints are exactly constant and get the same treatment.
+MIN_SCALE = 1e-2
 #: Basis functions per dimension of the contextual ProMP (about 5 per twist at 6 twists, 7 at 4).
 PROMP_WEIGHTS = 30
 
@@ -46,7 +52,7 @@ PROMP_WEIGHTS = 30
 PROFILES = {
     "smoke": {"n_steps": 200, "n_iters": 100, "size": "small", "seeds": (0,), "n_replay": 1,
               "recipe": {"batch_size": 6, "n_max": 10, "m_max": 40}},
-    "quick": {"n_steps": 400, "n_iters": 2500, "size": "medium", "seeds": (0, 1, 2),
+    "quick": {"n_steps": 400, "n_iters": 1800, "size": "medium", "seeds": (0, 1, 2),
               "n_replay": 2, "recipe": {}},
     "full": {"n_steps": 400, "n_iters": 6000, "size": "thesis", "seeds": (0, 1, 2),
              "n_replay": 8, "recipe": {}},
@@ -90,13 +96,17 @@ class RealDataset:
 
 
 def real_dataset(n_steps: int = 400, *, split_seed: int = 0, recordings=None,
-                 test_per_count: int = TEST_PER_COUNT) -> RealDataset:
+                 test_per_count: int = TEST_PER_COUNT, min_scale: float = MIN_SCALE
+                 ) -> RealDataset:
     """All recordings' turning phases at ``n_steps`` steps, split stratified by turn count.
 
     ``recordings`` defaults to :func:`lfdbook.data.ur10_real.load_recordings`.  From each turn
     count ``test_per_count`` recordings are held out, drawn with ``split_seed``; every count
-    must keep at least one training recording.
+    must keep at least one training recording.  The normaliser is fitted on the training part
+    with ``min_scale`` (:data:`MIN_SCALE`; a tiny value such as 1e-8 scales every column to
+    unit variance).
     """
+    min_scale = check_positive_float("min_scale", min_scale)
     n_steps = check_positive_int("n_steps", n_steps, minimum=20)
     split_seed = check_seed(split_seed)
     test_per_count = check_positive_int("test_per_count", test_per_count)
@@ -124,7 +134,7 @@ def real_dataset(n_steps: int = 400, *, split_seed: int = 0, recordings=None,
     test_idx = np.sort(np.array(test, int))
     train_idx = np.setdiff1d(np.arange(len(recs)), test_idx)
     return RealDataset(demos, phases, durations, tuple(r.name for r in recs), train_idx,
-                       test_idx, Normaliser.fit(Y[train_idx]))
+                       test_idx, Normaliser.fit(Y[train_idx], min_scale=min_scale))
 
 
 def _check_data(data) -> RealDataset:
