@@ -301,10 +301,13 @@ for other, t in tests.items():
 # The two tests compare PEMP with the others: Welch's t-test over
 # the per-seed means asks whether the gap is larger than the spread between training seeds,
 # the Wilcoxon signed-rank test over the eight held-out recordings (each averaged over seeds)
-# whether PEMP wins recording by recording. The contextual ProMP is the most accurate of the
-# three here. The real recordings are nearly identical within a turn count (one scripted
-# controller), so a ProMP with one mixture component per count has an easy task: it only has
-# to reproduce each count's mean shape, which 30 basis functions per column can.
+# whether PEMP wins recording by recording. The contextual ProMP is a strong baseline here: the
+# real recordings are nearly identical within a turn count (one scripted controller), so a
+# ProMP with one mixture component per count only has to reproduce each count's mean shape,
+# which 30 basis functions per column can. In the `quick` run (1800 iterations of the medium
+# networks) it was the most accurate of the three; in the `full` run (6000 iterations of the
+# thesis-size networks) PEMP's error fell below the ProMP's on all eight held-out recordings,
+# about 0.0004 against 0.0006 rad², while CNMP's stayed at 0.16-0.23.
 
 # %% [markdown]
 # ## Figure 5.9
@@ -462,9 +465,9 @@ if PROFILE == "full":
             rows.append(ResultRow.over_seeds(kind, ur.DATASET, metric,
                                              [e[key].mean() for e in per]))
     for other, t in tests.items():
-        rows.append(ResultRow(f"PEMP vs {other}", ur.DATASET, "wrist3_welch_p",
-                              float(t["welch_p"]) if t["welch_p"] is not None else 1.0, 0.0,
-                              len(train_seeds)))
+        if t["welch_p"] is not None:  # None against the one-"seed" ProMP
+            rows.append(ResultRow(f"PEMP vs {other}", ur.DATASET, "wrist3_welch_p",
+                                  t["welch_p"], 0.0, len(train_seeds)))
         rows.append(ResultRow(f"PEMP vs {other}", ur.DATASET, "wrist3_wilcoxon_p",
                               t["wilcoxon_p"], 0.0, len(data.test_idx)))
     for key, s in fk["summary"].items():
@@ -491,10 +494,14 @@ if PROFILE == "full":
 # * The real recordings have a clear structure that the data reveal without labels: the
 #   turning phase is where five joints hold and wrist 3 moves, and the turn count is the
 #   number of wrist-3 strokes; each stroke is $2\pi/c$, so every run turns the cap once.
-# * The recordings of one turn count are nearly identical, and all three methods reproduce
-#   held-out wrist 3 far better than a flat prediction when they are given the count and the
-#   start point. The table and tests above say how PEMP, CNMP and the ProMP compare over three
-#   training seeds, and whether the thesis' claim holds on this data.
+# * Given the turn count and the start point, PEMP reproduces held-out wrist 3 closely on
+#   every training seed, while CNMP with linear time stays near a flat prediction with the same
+#   networks, data and budget: the thesis' claim for Figure 5.9 holds on its own data, and the
+#   gap is far larger than the spread between seeds (the tests above).
+# * The recordings of one turn count are nearly identical, so the contextual ProMP, with one
+#   mixture component per count, is a strong baseline; PEMP needs the `full` budget to pass it.
+# * The held joints' normalisation matters as much as the loss did in notebook 05c: scaled to
+#   unit variance, their sub-milliradian noise keeps PEMP from learning wrist 3.
 # * The MuJoCo UR10 of `example-robot-data` has the real arm's kinematics: at rest its `tool0`
 #   frame is within hundredths of a millimetre of the recorded pose; the larger errors while
 #   moving are the skew between joint and pose time stamps.

@@ -302,3 +302,18 @@ def test_replay_turns_the_simulated_cap(data):
     assert out["travel"] > 0.5 and out["turn"] == pytest.approx(out["travel"], rel=0.1)
     with pytest.raises(ValueError, match="shape"):
         ur.sim_targets(Y[:, :6])
+
+
+def test_figures(data, recordings):
+    import matplotlib.pyplot as plt
+
+    from lfdbook.chapters import ur10_real as ur
+
+    ax = ur.figure_5_8(recordings, data)
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == [f"c = {c}" for c in (3, 4, 5, 6)]
+    snaps = {3: data.test.Y[[0, 7]], 6: data.test.Y[[0, 7]]}
+    fig = ur.figure_5_9({"PEMP": {"snapshots": snaps}}, data, [0, 7], [3, 6])
+    assert len(fig.axes) == 4
+    fig = ur.figure_fk(ur.fk_check(recordings[:1]))
+    assert len(fig.axes) == 2
+    plt.close("all")

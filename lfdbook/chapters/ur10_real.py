@@ -323,17 +323,16 @@ def figure_5_8(recordings, data: RealDataset, ax=None):
     if ax is None:
         _, ax = plt.subplots(figsize=(10, 3.4))
     colours = _count_colours(data.demos.labels)
-    seen = set()
+    handles = {}
     for r, (a, b), c in zip(recordings, data.phases, data.demos.labels, strict=True):
         c = int(c)
         ax.plot(r.time, r.joints[:, WRIST3], color=colours[c], lw=0.5, alpha=0.5)
-        ax.plot(r.time[a:b], r.joints[a:b, WRIST3], color=colours[c], lw=1.1,
-                label=None if c in seen else f"c = {c}")
-        seen.add(c)
+        (handles[c],) = ax.plot(r.time[a:b], r.joints[a:b, WRIST3], color=colours[c], lw=1.1)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("wrist 3 (rad)")
     ax.set_title("Figure 5.8 (real UR10): wrist 3 in all recordings (thick: the turning phase)")
-    ax.legend(ncol=4, fontsize=8, loc="lower right")
+    ax.legend([handles[c] for c in sorted(handles)], [f"c = {c}" for c in sorted(handles)],
+              ncol=4, fontsize=8, loc="lower right")
     return ax
 
 
