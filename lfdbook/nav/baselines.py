@@ -4,7 +4,7 @@
 and calls its ``reset()`` after each ``env.reset``.  The SFM controller
 (:class:`lfdbook.nav.sfm.SFMController`) already speaks that protocol; the A* + Elastic Bands
 planner (:class:`lfdbook.nav.planners.AStarElasticBandsController`) is written against plain
-arrays, and needs the arena and the static obstacles of each new scenario, so
+arrays, and needs the arena, the static obstacles and the walls of each new scenario, so
 :class:`AStarElasticBands` rebuilds it on every ``reset()`` from the world's current scenario.
 """
 
@@ -25,7 +25,9 @@ class AStarElasticBands:
     ----------
     env
         The :class:`SocialNavEnv` (raw or wrapped) the controller will drive; its radii, speed
-        limit, arena and static obstacles are read at every ``reset()``.
+        limit, arena, static obstacles and wall segments are read at every ``reset()`` (the
+        walls go into the A* grid, grown by the robot radius plus ``inflation``, and into the
+        band's clearance and repulsion).
     **planner_kw
         Passed to :class:`AStarElasticBandsController` (e.g. ``resolution``, ``inflation``).
     """
@@ -47,7 +49,7 @@ class AStarElasticBands:
         kw.update(self.planner_kw)
         self.planner = AStarElasticBandsController(
             (xmin, xmax, ymin, ymax), obstacle_centres=obstacles[:, :2],
-            obstacle_radii=obstacles[:, 2], **kw)
+            obstacle_radii=obstacles[:, 2], walls=sc.walls, **kw)
 
     def __call__(self, obs, info) -> np.ndarray:
         if self.planner is None:

@@ -28,6 +28,24 @@ What the thesis leaves open and this module chooses: the spacing of the via poin
 the reach radius (0.6 m), the blocked test, and what the fallback aims at (the current via
 point, so that control can return to the local controller on the same path).
 
+Static geometry (walls and circular obstacles; the thesis' scenes have none, and none of the
+learned modules saw any): two geometric additions of this book, both inactive in a scene
+without walls or obstacles, so the thesis' experiments are unchanged.
+
+* **Via points clear of the geometry.**  When the scene has walls or obstacles, the via points
+  are pushed out to ``robot_radius + static_margin`` from every surface
+  (:func:`lfdbook.nav.geometry.push_clear`), and if the polyline robot -> via points still
+  passes through the geometry (a global CNP that never saw a wall plans straight through
+  one), the via points are taken instead along the shortest route on the static map: A*
+  (:func:`lfdbook.nav.planners.astar`) on the walls and obstacles grown by the same distance,
+  people left to the local controller.  :func:`static_via_points` does both.
+* **A reach test** (``static_reach``): while the robot's clearance to the nearest wall or
+  obstacle is below ``static_reach`` the fallback (the SFM, which models walls) drives,
+  through its own :class:`~lfdbook.nav.arbiter.Hysteresis` (on below ``static_reach``, off
+  after :data:`~lfdbook.nav.arbiter.HOLD_STEPS` steps above 1.5 ``static_reach``).  The local
+  CNP's input row holds the via point and the nearest person only, so its failure predictor
+  cannot see a wall: this layer does what the failure predictor does for people.
+
 Every component is duck-typed, so the pipeline runs with any planner that has
 ``plan(start, goal, ped_pos) -> plan`` with a ``mean`` (T, 2), any local controller with
 ``set_goal``, ``features(obs)`` and ``velocity(row)``, and any detector with ``score(row)``.
@@ -40,10 +58,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from lfdbook.nav.arbiter import Arbiter, count_switches
+from lfdbook.nav.arbiter import HOLD_STEPS, Arbiter, Hysteresis, count_switches
+from lfdbook.nav.geometry import push_clear, static_clearance
+from lfdbook.nav.metrics import DEFAULT_ROBOT_RADIUS
+from lfdbook.nav.planners import NoPathError, OccupancyGrid, astar
+from lfdbook.nav.sfm import check_obstacles, check_walls
 from lfdbook.validation import check_positive_float, check_positive_int
 
-__all__ = ["NavigationPipeline", "PipelineLog", "via_points"]
+__all__ = ["NavigationPipeline", "PipelineLog", "path_is_clear", "static_via_points",
+           "via_points"]
 
 
 def via_points(path, spacing: float, goal=None) -> np.ndarray:
@@ -70,6 +93,81 @@ def via_points(path, spacing: float, goal=None) -> np.ndarray:
     return np.vstack([pts.reshape(-1, 2), g[None]])
 
 
+def path_is_clear(path, obstacles, walls, clearance: float, step: float = 0.05) -> bool:
+    """Whether a disc of radius ``clearance`` moved along the polyline ``path`` (T, 2) touches
+    no obstacle or wall (checked every ``step`` metres, end points included)."""
+    p = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+    step = check_positive_float("step", step)
+    if p.shape[0] == 1:
+        pts = p
+    else:
+        seg = np.diff(p, axis=0)
+        k = np.maximum(np.ceil(np.hypot(seg[:, 0], seg[:, 1]) / step).astype(np.int64), 1)
+        idx = np.repeat(np.arange(seg.shape[0]), k)
+        frac = (np.arange(k.sum()) - np.repeat(np.cumsum(k) - k, k)) / np.repeat(k, k)
+        pts = np.vstack([p[idx] + frac[:, None] * seg[idx], p[-1:]])
+    return bool(np.all(static_clearance(pts, obstacles, walls, clearance)[0] >= 0.0))
+
+
+def _static_route(start, goal, obstacles, walls, clearance: float, resolution: float = 0.1):
+    """The shortest route from ``start`` to ``goal`` on the static map (A*, geometry grown by
+    ``clearance``), or ``None`` when there is none."""
+    pts = np.vstack([start, goal, walls[:, :2], walls[:, 2:],
+                     obstacles[:, :2] - obstacles[:, 2:3], obstacles[:, :2] + obstacles[:, 2:3]])
+    lo, hi = pts.min(axis=0) - 1.0, pts.max(axis=0) + 1.0
+    grid = OccupancyGrid.from_circles((lo[0], hi[0], lo[1], hi[1]), resolution,
+                                      obstacles[:, :2], obstacles[:, 2], clearance, walls=walls)
+    try:
+        return astar(grid, start, goal, snap_radius=clearance + resolution)
+    except (NoPathError, ValueError):
+        return None
+
+
+def static_via_points(path, spacing: float, goal, obstacles, walls, radius: float,
+                      margin: float) -> tuple[np.ndarray, bool]:
+    """:func:`via_points` of ``path`` kept clear of static geometry (module docstring).
+
+    Parameters
+    ----------
+    path
+        (T, 2): the robot's position followed by the global plan.
+    spacing, goal
+        As in :func:`via_points`.
+    obstacles, walls
+        The scene's circles (K, 3) and segments (W, 4).
+    radius, margin
+        [m] Every via point keeps ``radius + margin`` from every surface; the polyline from
+        the robot through the via points counts as clear when a disc of ``radius`` moved along
+        it touches nothing (:func:`path_is_clear`), so a chain that only cuts into the margin
+        is kept.  The A* route keeps ``radius + margin``.
+
+    Returns
+    -------
+    vias : ndarray, shape (M, 2)
+        The via points; the last is the goal (never moved).
+    routed : bool
+        True when the plan passed through the geometry and the via points follow the static
+        map's A* route instead.
+    """
+    obst, w = check_obstacles(obstacles), check_walls(walls)
+    radius = check_positive_float("radius", radius)
+    clearance = radius + check_positive_float("margin", margin, allow_zero=True)
+    p = np.asarray(path, dtype=np.float64)
+    g = np.asarray(goal, dtype=np.float64).reshape(2)
+    vias = via_points(p, spacing, goal=g)
+    if obst.shape[0] == 0 and w.shape[0] == 0:
+        return vias, False
+    vias[:-1] = push_clear(vias[:-1], obst, w, clearance)[0]
+    if path_is_clear(np.vstack([p[:1], vias]), obst, w, radius):
+        return vias, False
+    route = _static_route(p[0], g, obst, w, clearance)
+    if route is None:
+        return vias, False
+    vias = via_points(np.vstack([p[:1], route]), spacing, goal=g)
+    vias[:-1] = push_clear(vias[:-1], obst, w, clearance)[0]
+    return vias, True
+
+
 @dataclass
 class PipelineLog:
     """What the pipeline did during one episode (filled step by step).
@@ -78,7 +176,10 @@ class PipelineLog:
     detector); ``via`` the index of the via point aimed at; ``plans`` every generated path
     (world frame) and ``plan_steps`` the step each was made at; ``replans`` the number of
     re-plans after the first; ``flagged`` per step whether the detector called the state
-    unfamiliar (also with ``monitor_only``, when it never takes control).
+    unfamiliar (also with ``monitor_only``, when it never takes control); ``near_static`` per
+    step whether the reach test handed control to the fallback (static geometry within
+    ``static_reach``); ``routed`` per plan whether its via points follow the static map's
+    route (:func:`static_via_points`).
     """
 
     mode: list[str] = field(default_factory=list)
@@ -88,6 +189,8 @@ class PipelineLog:
     plans: list[np.ndarray] = field(default_factory=list)
     plan_steps: list[int] = field(default_factory=list)
     vias: list[np.ndarray] = field(default_factory=list)
+    near_static: list[bool] = field(default_factory=list)
+    routed: list[bool] = field(default_factory=list)
 
     @property
     def replans(self) -> int:
@@ -147,12 +250,19 @@ class NavigationPipeline:
         Score every step with the detector but never hand over control: counts how often a
         system *without* failure prediction meets states the detector would flag (thesis
         Section 3.3.5, "extrapolation occurred in 14 tests").
+    static_reach
+        [m] The reach test of the module docstring: the fallback drives while the robot's
+        clearance to a wall or obstacle is below this; ``None`` (default) switches it off.
+        Needs a fallback; with ``monitor_only`` it only records.
+    robot_radius, static_margin
+        [m] Via points keep ``robot_radius + static_margin`` from walls and obstacles.
     """
 
     def __init__(self, planner, local, *, detector=None, fallback=None, hysteresis=None,
                  via_spacing: float = 1.5, reach_radius: float = 0.6, stall_time: float = 3.0,
                  block_radius: float = 0.5, replan_cooldown: float = 2.0, max_replans: int = 10,
-                 dt: float = 0.1, monitor_only: bool = False):
+                 dt: float = 0.1, monitor_only: bool = False, static_reach: float | None = None,
+                 robot_radius: float = DEFAULT_ROBOT_RADIUS, static_margin: float = 0.2):
         if not callable(getattr(planner, "plan", None)):
             raise TypeError(f"planner must have a plan(start, goal, ped_pos) method, got "
                             f"{type(planner).__name__}")
@@ -182,6 +292,15 @@ class NavigationPipeline:
                                                          allow_zero=True) / self.dt)
         self.max_replans = check_positive_int("max_replans", max_replans, minimum=0)
         self.monitor_only = bool(monitor_only)
+        self.static_reach = (None if static_reach is None
+                             else check_positive_float("static_reach", static_reach))
+        if self.static_reach is not None and not monitor_only and fallback is None:
+            raise ValueError("static_reach needs a fallback controller to hand control to")
+        self.robot_radius = check_positive_float("robot_radius", robot_radius)
+        self.static_margin = check_positive_float("static_margin", static_margin,
+                                                  allow_zero=True)
+        self.reach_hysteresis = (None if self.static_reach is None else Hysteresis(
+            -self.static_reach, -1.5 * self.static_reach, HOLD_STEPS))
         self.reset()
 
     # -- episode state --------------------------------------------------------------------------
@@ -195,7 +314,7 @@ class NavigationPipeline:
         self._since_progress = 0
         self._last_plan = -10**9
         self._fallback_on = False
-        for part in (self.local, self.fallback, self.arbiter):
+        for part in (self.local, self.fallback, self.arbiter, self.reach_hysteresis):
             if part is not None and callable(getattr(part, "reset", None)):
                 part.reset()
 
@@ -203,7 +322,14 @@ class NavigationPipeline:
         plan = self.planner.plan(info["robot_pos"], info["goal"], info["ped_pos"])
         mean = np.asarray(plan.mean, dtype=np.float64)
         path = np.vstack([info["robot_pos"][None], mean])
-        self._vias = via_points(path, self.via_spacing, goal=info["goal"])
+        obstacles, walls = info.get("obstacles"), info.get("walls")
+        if obstacles is None or walls is None:
+            self._vias, routed = via_points(path, self.via_spacing, goal=info["goal"]), False
+        else:
+            self._vias, routed = static_via_points(
+                path, self.via_spacing, info["goal"], obstacles, walls, self.robot_radius,
+                self.static_margin)
+        self.log.routed.append(routed)
         self._k = 0
         self._best = math.inf
         self._since_progress = 0
@@ -256,6 +382,14 @@ class NavigationPipeline:
         if self.arbiter is not None:
             use_fallback = self.arbiter.decide(row)
             score, flag = self.arbiter.scores[-1], self.arbiter.flagged[-1]
+        near = False
+        if self.reach_hysteresis is not None:
+            clr = math.inf
+            if info["obstacles"].shape[0] or info["walls"].shape[0]:
+                clr = float(static_clearance(pos, info["obstacles"], info["walls"],
+                                             self.robot_radius)[0][0])
+            near = bool(self.reach_hysteresis.update(-clr)) and not self.monitor_only
+            use_fallback = use_fallback or near
         if use_fallback:
             aimed = dict(info)
             aimed["goal"] = target
@@ -269,6 +403,7 @@ class NavigationPipeline:
         self.log.mode.append("fallback" if use_fallback else "local")
         self.log.score.append(score)
         self.log.flagged.append(flag)
+        self.log.near_static.append(near)
         self.log.via.append(self._k)
         self._step += 1
         return action.astype(np.float32)

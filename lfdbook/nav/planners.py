@@ -31,6 +31,8 @@ import math
 
 import numpy as np
 
+from lfdbook.nav.geometry import segment_offsets
+from lfdbook.nav.sfm import check_walls
 from lfdbook.validation import as_array, check_bool, check_positive_float, check_positive_int
 
 __all__ = [
@@ -121,6 +123,17 @@ def _circle_terms(points: np.ndarray, centres: np.ndarray, reach: np.ndarray,
     return clearance, repulsion
 
 
+def _wall_terms(points: np.ndarray, walls: np.ndarray, robot_radius: float,
+                influence: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_circle_terms` for wall segments: the clearance of a robot disc at each point is
+    its distance to the nearest segment minus ``robot_radius``, and each segment within the
+    influence zone pushes along the line from its nearest point."""
+    diff, dist = segment_offsets(points, walls)                 # (N, W, 2), (N, W)
+    gap = dist - robot_radius
+    weight = np.maximum(influence - gap, 0.0) / np.maximum(dist, 1e-9)
+    return gap.min(axis=1), np.einsum("nw,nwk->nk", weight, diff)
+
+
 # ---------------------------------------------------------------------------------------------
 # occupancy grid
 # ---------------------------------------------------------------------------------------------
@@ -173,12 +186,12 @@ class OccupancyGrid:
 
     @classmethod
     def from_circles(cls, bounds, resolution, centres, radii, inflation=0.0, *,
-                     border=0.0) -> OccupancyGrid:
-        """Rasterise discs, each grown by ``inflation``.
+                     border=0.0, walls=None) -> OccupancyGrid:
+        """Rasterise discs and wall segments, each grown by ``inflation``.
 
         A cell is occupied when its centre lies within ``radius + inflation`` of some centre
-        (closed disc).  The work is vectorised over cells (circles are processed in blocks so
-        memory stays bounded).
+        (closed disc), or within ``inflation`` of some wall segment.  The work is vectorised
+        over cells (circles and walls are processed in blocks so memory stays bounded).
 
         Parameters
         ----------
@@ -195,6 +208,8 @@ class OccupancyGrid:
         border : float, default 0
             Cells whose centre is closer than this to the arena boundary are occupied too
             (use it when the arena walls are physical).
+        walls : array_like, shape (W, 4), optional
+            Wall segments ``[x0, y0, x1, y1]`` (zero thickness), grown by ``inflation``.
 
         Returns
         -------
@@ -204,6 +219,7 @@ class OccupancyGrid:
         c, r = _check_circles("centres", centres, "radii", radii)
         inflation = check_positive_float("inflation", inflation, allow_zero=True)
         border = check_positive_float("border", border, allow_zero=True)
+        w = check_walls(walls)
         xs, ys = grid.cell_centres_x, grid.cell_centres_y
         reach2 = (r + inflation) ** 2
         block = max(1, 2_000_000 // max(1, xs.size * ys.size))
@@ -213,6 +229,13 @@ class OccupancyGrid:
             dy2 = (ys[None, :] - c[k:k + block, 1:2]) ** 2          # (B, ny)
             inside = dx2[:, :, None] + dy2[:, None, :] <= reach2[k:k + block, None, None]
             occ |= inside.any(axis=0)
+        if w.shape[0]:
+            cells = np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1).reshape(-1, 2)
+            block = max(1, 2_000_000 // max(1, cells.shape[0]))
+            near = np.zeros(cells.shape[0], dtype=bool)
+            for k in range(0, w.shape[0], block):
+                near |= (segment_offsets(cells, w[k:k + block])[1] <= inflation).any(axis=1)
+            occ |= near.reshape(occ.shape)
         if border > 0:
             xmin, xmax, ymin, ymax = grid.bounds
             near_x = np.minimum(xs - xmin, xmax - xs) < border
@@ -546,6 +569,9 @@ class ElasticBand:
         ``(xmin, xmax, ymin, ymax)``: interior bubbles are clipped into this box.
     iterations : int, default 20
         Deformation iterations run by the constructor.
+    walls : array_like, shape (W, 4), optional
+        Static wall segments ``[x0, y0, x1, y1]``: they bound the bubbles' clearance and repel
+        the band like the circles (the repulsion along the line from a wall's nearest point).
 
     Attributes
     ----------
@@ -565,7 +591,8 @@ class ElasticBand:
 
     def __init__(self, path, obstacle_centres, obstacle_radii, *, robot_radius=0.3,
                  influence=1.0, contraction_gain=0.2, repulsion_gain=0.6, max_bubble_radius=1.0,
-                 min_bubble_radius=0.02, max_bubbles=400, bounds=None, iterations=20):
+                 min_bubble_radius=0.02, max_bubbles=400, bounds=None, iterations=20,
+                 walls=None):
         p = as_array("path", path, ndim=2, last_dim=2)
         if len(p) < 2:
             raise ValueError(f"path must hold at least 2 points, got shape {p.shape}")
@@ -582,6 +609,7 @@ class ElasticBand:
         self.max_bubbles = check_positive_int("max_bubbles", max_bubbles, minimum=2)
         self.bounds = None if bounds is None else _check_bounds("bounds", bounds)
         iterations = check_positive_int("iterations", iterations, minimum=0)
+        self._walls = check_walls(walls)
         self._set_obstacles(obstacle_centres, obstacle_radii)
         b = _resample(p, self.max_bubble_radius)
         self._b = b
@@ -623,7 +651,11 @@ class ElasticBand:
         self._reach = r + self.robot_radius
 
     def _terms(self, pts):
-        return _circle_terms(pts, self._centres, self._reach, self.influence)
+        clr, rep = _circle_terms(pts, self._centres, self._reach, self.influence)
+        if self._walls.shape[0]:
+            w_clr, w_rep = _wall_terms(pts, self._walls, self.robot_radius, self.influence)
+            clr, rep = np.minimum(clr, w_clr), rep + w_rep
+        return clr, rep
 
     def _eff_radii(self) -> np.ndarray:
         r = np.minimum(np.maximum(self._clr, 0.0), self.max_bubble_radius)
@@ -881,6 +913,10 @@ class AStarElasticBandsController:
         classical, purely reactive band.
     wall_clearance : float, default 0.0
         When > 0, grid cells closer than this to the arena boundary are occupied.
+    walls : array_like, shape (W, 4), optional
+        Static wall segments ``[x0, y0, x1, y1]``: rasterised into the A* grid grown by
+        ``robot_radius + inflation`` like the circles, part of the band's clearance and
+        repulsion, and of the clearance test of the path follower.
 
     Notes
     -----
@@ -892,8 +928,10 @@ class AStarElasticBandsController:
     def __init__(self, bounds, *, resolution=0.1, robot_radius=0.3, ped_radius=0.3,
                  inflation=0.2, max_speed=1.0, obstacle_centres=None, obstacle_radii=None,
                  lookahead=1.0, slowdown_distance=0.5, replan_every=20, replan_gain=0.1,
-                 band_iterations=3, influence=1.0, prediction_time=0.0, wall_clearance=0.0):
+                 band_iterations=3, influence=1.0, prediction_time=0.0, wall_clearance=0.0,
+                 walls=None):
         self.bounds = _check_bounds("bounds", bounds)
+        self.walls = check_walls(walls)
         self.resolution = check_positive_float("resolution", resolution)
         self.robot_radius = check_positive_float("robot_radius", robot_radius)
         self.ped_radius = check_positive_float("ped_radius", ped_radius)
@@ -937,7 +975,7 @@ class AStarElasticBandsController:
         for margin in dict.fromkeys((self.inflation, fallback)):
             grid = OccupancyGrid.from_circles(self.bounds, self.resolution, centres, radii,
                                               self.robot_radius + margin,
-                                              border=self.wall_clearance)
+                                              border=self.wall_clearance, walls=self.walls)
             self.n_plans += 1
             try:
                 return astar(grid, start, goal, snap_radius=snap)
@@ -947,7 +985,8 @@ class AStarElasticBandsController:
 
     def _new_band(self, path, centres, radii) -> ElasticBand:
         return ElasticBand(path, centres, radii, robot_radius=self.robot_radius,
-                           influence=self.influence, bounds=self._band_bounds(), iterations=20)
+                           influence=self.influence, bounds=self._band_bounds(), iterations=20,
+                           walls=self.walls)
 
     def _band_bounds(self):
         xmin, xmax, ymin, ymax = self.bounds
@@ -1020,10 +1059,15 @@ class AStarElasticBandsController:
         band = self.band
         targets = np.vstack([band._points_at(self.lookahead * self._FRACTIONS), band._b[1:2]])
         samples = pos + self._SAMPLES[None, :, None] * (targets - pos)[:, None, :]  # (5, 12, 2)
-        if len(centres):
-            diff = samples[:, :, None, :] - centres                               # (5, 12, P, 2)
-            gap = np.hypot(diff[..., 0], diff[..., 1]) - (radii + self.robot_radius)
-            clr = gap.min(axis=2)                                                 # (5, 12)
+        if len(centres) or self.walls.shape[0]:
+            clr = np.full(samples.shape[:2], np.inf)                              # (5, 12)
+            if len(centres):
+                diff = samples[:, :, None, :] - centres                           # (5, 12, P, 2)
+                gap = np.hypot(diff[..., 0], diff[..., 1]) - (radii + self.robot_radius)
+                clr = gap.min(axis=2)
+            if self.walls.shape[0]:
+                wall_gap = segment_offsets(samples.reshape(-1, 2), self.walls)[1].min(axis=1)
+                clr = np.minimum(clr, wall_gap.reshape(clr.shape) - self.robot_radius)
             # Do not go closer than the robot already is, than half the margin, or than the band
             # itself goes within the look-ahead (never closer than 1 cm).
             ahead = band._clr[1:][np.cumsum(_row_norms(np.diff(band._b, axis=0))) <= self.lookahead]

@@ -56,6 +56,7 @@ import numpy as np
 
 from lfdbook import paths
 from lfdbook.jsonfile import read_versioned, write_versioned
+from lfdbook.nav.geometry import static_clearance
 from lfdbook.nav.sfm import ROBOT_SFM
 from lfdbook.nav.world import Scenario, ScenarioConfig, random_scenario
 from lfdbook.seeding import check_seed
@@ -65,6 +66,8 @@ __all__ = [
     "CORRIDOR_BOUNDS",
     "CORRIDOR_GOAL",
     "CORRIDOR_START",
+    "DOORWAY_BOUNDS",
+    "L_HALLWAY_BOUNDS",
     "NOMINAL_ROBOT_SPEED",
     "SUITE_FILES",
     "SUITE_FORMAT",
@@ -72,11 +75,16 @@ __all__ = [
     "SUITE_GENERATORS",
     "Suite",
     "DATA_DIR",
+    "WALL_MARGIN",
     "book_suite",
     "build_all_suites",
+    "check_wall_suite",
     "cluttered_suite",
+    "corridor_suite",
     "crossing_suite",
     "crowd_suite",
+    "doorway_suite",
+    "l_hallway_suite",
     "load_suite",
     "path_crossings",
     "random_static_suite",
@@ -128,13 +136,14 @@ def _round(x) -> np.ndarray:
     return np.round(np.asarray(x, dtype=np.float64), _DECIMALS) + 0.0  # no negative zeros
 
 
-def _make(start, goal, ped_pos, ped_goals, static, speed, bounds) -> Scenario:
+def _make(start, goal, ped_pos, ped_goals, static, speed, bounds, walls=None) -> Scenario:
     num = len(ped_pos)
     return Scenario(start=_round(start), goal=_round(goal),
                     ped_pos=_round(np.reshape(ped_pos, (num, 2))),
                     ped_goals=_round(np.reshape(ped_goals, (num, 2))),
                     ped_static=np.asarray(static, bool).reshape(num),
-                    ped_speed=_round(np.reshape(speed, num)), bounds=np.asarray(bounds, float))
+                    ped_speed=_round(np.reshape(speed, num)), bounds=np.asarray(bounds, float),
+                    walls=None if walls is None else _round(np.reshape(walls, (-1, 4))))
 
 
 def _rng(seed) -> np.random.Generator:
@@ -432,6 +441,251 @@ def path_crossings(scenario: Scenario, robot_speed: float = NOMINAL_ROBOT_SPEED
 
 
 # ---------------------------------------------------------------------------------------------
+# suites with walls (this book's own: the thesis' scenes have none)
+# ---------------------------------------------------------------------------------------------
+
+#: Nothing of a suite with walls may stand closer to a wall than this [m]: the robot's start and
+#: goal keep its radius plus this, pedestrians theirs plus this.
+WALL_MARGIN = 0.15
+_ROBOT_RADIUS = 0.25
+
+
+def _box(x0, y0, x1, y1) -> list[list[float]]:
+    """The four walls of the rectangle ``[x0, x1] x [y0, y1]``."""
+    return [[x0, y0, x1, y0], [x1, y0, x1, y1], [x1, y1, x0, y1], [x0, y1, x0, y0]]
+
+
+def _clear_of_walls(points, walls, radius) -> bool:
+    clr, _ = static_clearance(np.reshape(points, (-1, 2)), walls=np.asarray(walls, float),
+                              radius=radius)
+    return bool(np.all(clr >= WALL_MARGIN - 1e-9))
+
+
+def _apart(p, placed, distance) -> bool:
+    return all(np.linalg.norm(p - q) >= distance for q in placed)
+
+
+def corridor_suite(seed: int = 0, *, n: int = 36, widths: tuple[float, ...] = (1.6, 2.2, 3.0),
+                   length: float = 15.0) -> Suite:
+    """A straight corridor with oncoming, overtaken and standing people (walls: ours).
+
+    Parameters
+    ----------
+    seed
+        Seed.
+    n
+        Number of tasks; task ``i`` has width ``widths[i % len(widths)]``.
+    widths
+        Corridor widths [m], wall to wall (ours: 1.6, 2.2 and 3.0 m; the robot is 0.5 m wide).
+    length
+        Corridor length [m]: closed at both ends, centred on the origin along y.
+
+    Returns
+    -------
+    Suite
+        The 13 m task (0, -6.5) -> (0, 6.5) inside the corridor.  Per task: 1 or 2 *oncoming*
+        walkers (from y in [1, 5] m down to 0.5 m before the far end, 0.6-1.2 m/s, anywhere
+        across the corridor but 0.4 m from the walls), 0 or 1 *overtaken* walker (from y in
+        [-4.5, -2.5] m up to y = 4.5 m, 0.25-0.4 m/s, slower than the robot's 0.6 m/s) and 0 to
+        2 *standing* people against a wall (their surface 15-30 cm from it) at y in [-3.5, 3.5]
+        m.  Everybody starts at least 0.8 m from everybody else and 2 m from the robot; the
+        narrowest gap a standing person leaves is about 1 m, twice the robot's width.
+    """
+    n = check_positive_int("n", n)
+    widths = tuple(check_positive_float("widths", w) for w in widths)
+    if not widths or min(widths) < 2 * (_ROBOT_RADIUS + WALL_MARGIN) + 2 * _PED_RADIUS + 0.3:
+        raise ValueError(f"widths must be non-empty and at least 1.4 m, got {widths}")
+    length = check_positive_float("length", length)
+    start, goal = np.array(CORRIDOR_START), np.array(CORRIDOR_GOAL)
+    if length / 2 < goal[1] + _ROBOT_RADIUS + WALL_MARGIN:
+        raise ValueError(f"length must leave room beyond the goal, got {length}")
+    rng = _rng(seed)
+    out = []
+    for i in range(n):
+        w = widths[i % len(widths)]
+        half, end = w / 2, length / 2
+        walls = _box(-half, -end, half, end)
+        lane = half - 0.4
+        pos, goals, static, speeds = [], [], [], []
+
+        def place(p, q, is_static, v, lists=(pos, goals, static, speeds)):
+            for target, value in zip(lists, (p, q, is_static, v), strict=True):
+                target.append(value)
+
+        for _ in range(int(rng.integers(1, 3))):          # oncoming
+            for _ in range(200):
+                p = np.array([rng.uniform(-lane, lane), rng.uniform(1.0, 5.0)])
+                if _apart(p, pos, 0.8):
+                    place(p, np.array([rng.uniform(-lane, lane), -end + 0.5]), False,
+                          rng.uniform(0.6, 1.2))
+                    break
+        if rng.random() < 0.5:                             # overtaken
+            for _ in range(200):
+                p = np.array([rng.uniform(-lane, lane), rng.uniform(-4.5, -2.5)])
+                if _apart(p, pos, 0.8):
+                    place(p, np.array([p[0], 4.5]), False, rng.uniform(0.25, 0.4))
+                    break
+        for _ in range(int(rng.integers(0, 3))):          # standing against a wall
+            for _ in range(200):
+                side = 1.0 if rng.random() < 0.5 else -1.0
+                p = np.array([side * (half - _PED_RADIUS - rng.uniform(WALL_MARGIN, 0.3)),
+                              rng.uniform(-3.5, 3.5)])
+                if _apart(p, pos, 0.8) and _apart(p, [start, goal], 2.0):
+                    place(p, p, True, 0.0)
+                    break
+        out.append(_make(start, goal, pos, goals, static, speeds, CORRIDOR_BOUNDS, walls))
+    return Suite(out, "corridor_suite", {"seed": seed, "n": n, "widths": list(widths),
+                                         "length": length})
+
+
+#: The arena of the doorway and L-hallway suites.
+DOORWAY_BOUNDS = ((-5.0, -6.0), (5.0, 6.0))
+L_HALLWAY_BOUNDS = ((-2.0, -7.0), (8.0, 5.0))
+
+
+def doorway_suite(seed: int = 0, *, n: int = 30,
+                  door_width_range: tuple[float, float] = (1.2, 1.6)) -> Suite:
+    """Two rooms joined by a door; the robot goes from one to the other (walls: ours).
+
+    Parameters
+    ----------
+    seed
+        Seed.
+    n
+        Number of tasks (ours: 30).
+    door_width_range
+        Door widths [m], uniform (ours: 1.2-1.6 m; the robot is 0.5 m wide).
+
+    Returns
+    -------
+    Suite
+        Rooms ``[-4, 4] x [-5, 0]`` and ``[-4, 4] x [0, 5]`` m, the dividing wall at y = 0 with
+        a door centred at x uniform in [-2.5, 2.5] m.  The robot starts in the lower room (x in
+        [-3, 3], y in [-4, -2] m) and its goal is in the upper one (x in [-3, 3], y in [2, 4]
+        m).  One walker comes through the door the other way (from 1.5-4 m above it to 2-4 m
+        below it, within 0.2 m of the door's axis, 0.5-1.0 m/s), and 0 to 2 people stand in
+        the rooms, at least 1.2 m from the door, 1.5 m from the start and 2 m from the goal.
+    """
+    n = check_positive_int("n", n)
+    lo, hi = (check_positive_float("door_width_range", v) for v in door_width_range)
+    if hi < lo or lo < 2 * (_ROBOT_RADIUS + WALL_MARGIN) + 0.3:
+        raise ValueError(f"door_width_range must be (low, high) with low >= 1.1 m, got "
+                         f"{door_width_range}")
+    rng = _rng(seed)
+    out = []
+    for _ in range(n):
+        dx, dw = rng.uniform(-2.5, 2.5), rng.uniform(lo, hi)
+        walls = _box(-4.0, -5.0, 4.0, 5.0) + [[-4.0, 0.0, dx - dw / 2, 0.0],
+                                                [dx + dw / 2, 0.0, 4.0, 0.0]]
+        start = np.array([rng.uniform(-3.0, 3.0), rng.uniform(-4.0, -2.0)])
+        goal = np.array([rng.uniform(-3.0, 3.0), rng.uniform(2.0, 4.0)])
+        door = np.array([dx, 0.0])
+        p0 = np.array([dx + rng.uniform(-0.2, 0.2), rng.uniform(1.5, 4.0)])
+        p1 = np.array([dx + rng.uniform(-0.2, 0.2), -rng.uniform(2.0, 4.0)])
+        pos, goals, static, speeds = [p0], [p1], [False], [rng.uniform(0.5, 1.0)]
+        for _ in range(int(rng.integers(0, 3))):
+            for _ in range(200):
+                p = np.array([rng.uniform(-3.5, 3.5), rng.uniform(-4.5, 4.5)])
+                if (abs(p[1]) > _PED_RADIUS + WALL_MARGIN and _apart(p, [door], 1.2)
+                        and _apart(p, [start], 1.5) and _apart(p, [goal], 2.0)
+                        and _apart(p, pos, 0.8) and _apart(p, goals, 0.8)):
+                    pos.append(p)
+                    goals.append(p)
+                    static.append(True)
+                    speeds.append(0.0)
+                    break
+        out.append(_make(start, goal, pos, goals, static, speeds, DOORWAY_BOUNDS, walls))
+    return Suite(out, "doorway_suite", {"seed": seed, "n": n,
+                                        "door_width_range": [lo, hi]})
+
+
+def l_hallway_suite(seed: int = 0, *, n: int = 30, widths: tuple[float, ...] = (1.8, 2.4)
+                    ) -> Suite:
+    """An L-shaped hallway: up one leg, round the corner, along the other (walls: ours).
+
+    Parameters
+    ----------
+    seed
+        Seed.
+    n
+        Number of tasks; task ``i`` has width ``widths[i % len(widths)]``.
+    widths
+        Hallway widths [m] (ours: 1.8 and 2.4 m).
+
+    Returns
+    -------
+    Suite
+        The vertical leg ``|x| <= w/2``, y from -6 m to the corner, centred on (0, 3) m; the
+        horizontal leg ``|y - 3| <= w/2``, x up to 7 m.  The robot goes from (0, -5) to
+        (6, 3): a 14 m path round the inner corner (w/2, 3 - w/2).  People: one walker coming
+        down the vertical leg (from y in [-1, 2] m to y = -5.6 m, 0.6-1.2 m/s), with
+        probability 1/2 one walking from x in [3.5, 5.5] m along the horizontal leg to the
+        outer corner (where they stay), and 0 or 1 standing against a wall of either leg.
+    """
+    n = check_positive_int("n", n)
+    widths = tuple(check_positive_float("widths", w) for w in widths)
+    if not widths or min(widths) < 1.4:
+        raise ValueError(f"widths must be non-empty and at least 1.4 m, got {widths}")
+    rng = _rng(seed)
+    start, goal = np.array([0.0, -5.0]), np.array([6.0, 3.0])
+    out = []
+    for i in range(n):
+        w = widths[i % len(widths)]
+        h = w / 2
+        walls = [[-h, -6.0, -h, 3.0 + h], [-h, 3.0 + h, 7.0, 3.0 + h], [7.0, 3.0 + h, 7.0, 3.0 - h],
+                 [7.0, 3.0 - h, h, 3.0 - h], [h, 3.0 - h, h, -6.0], [h, -6.0, -h, -6.0]]
+        lane = h - 0.4
+        p0 = np.array([rng.uniform(-lane, lane), rng.uniform(-1.0, 2.0)])
+        pos = [p0]
+        goals = [np.array([rng.uniform(-lane, lane), -5.6])]
+        static, speeds = [False], [rng.uniform(0.6, 1.2)]
+        if rng.random() < 0.5:
+            p = np.array([rng.uniform(3.5, 5.5), 3.0 + rng.uniform(-lane, lane)])
+            pos.append(p)
+            goals.append(np.array([-h + 0.4, 3.0 + h - 0.4]))
+            static.append(False)
+            speeds.append(rng.uniform(0.6, 1.2))
+        if rng.random() < 0.5:
+            for _ in range(200):
+                side = 1.0 if rng.random() < 0.5 else -1.0
+                off = side * (h - _PED_RADIUS - rng.uniform(WALL_MARGIN, 0.3))
+                if rng.random() < 0.6:   # vertical leg
+                    p = np.array([off, rng.uniform(-3.5, 1.0)])
+                else:                    # horizontal leg
+                    p = np.array([rng.uniform(1.5 + h, 4.5), 3.0 + off])
+                if _apart(p, pos + goals, 0.8) and _apart(p, [start, goal], 2.0):
+                    pos.append(p)
+                    goals.append(p)
+                    static.append(True)
+                    speeds.append(0.0)
+                    break
+        out.append(_make(start, goal, pos, goals, static, speeds, L_HALLWAY_BOUNDS, walls))
+    return Suite(out, "l_hallway_suite", {"seed": seed, "n": n, "widths": list(widths)})
+
+
+def check_wall_suite(suite) -> None:
+    """Raise ``ValueError`` if a task of a suite with walls is not feasible.
+
+    Every task must have walls; its start and goal must keep the robot's radius (0.25 m) plus
+    :data:`WALL_MARGIN` from every wall, every pedestrian's start and goal its radius (0.18 m)
+    plus the margin, and the segments of the robot's way must be free: the book checks the last
+    with an A* search on the walls (``tests/test_nav_static_geometry.py``).
+    """
+    for i, sc in enumerate(suite):
+        if not isinstance(sc, Scenario):
+            raise TypeError(f"suite[{i}] must be a Scenario, got {type(sc).__name__}")
+        if sc.walls.shape[0] == 0:
+            raise ValueError(f"suite[{i}] has no walls")
+        if not _clear_of_walls(np.stack([sc.start, sc.goal]), sc.walls, _ROBOT_RADIUS):
+            raise ValueError(f"suite[{i}]: start or goal within {_ROBOT_RADIUS + WALL_MARGIN} m "
+                             "of a wall")
+        peds = np.concatenate([sc.ped_pos, sc.ped_goals])
+        if peds.size and not _clear_of_walls(peds, sc.walls, _PED_RADIUS):
+            raise ValueError(f"suite[{i}]: a pedestrian within {_PED_RADIUS + WALL_MARGIN} m of "
+                             "a wall")
+
+
+# ---------------------------------------------------------------------------------------------
 # saving and loading
 # ---------------------------------------------------------------------------------------------
 
@@ -442,6 +696,9 @@ SUITE_GENERATORS: dict[str, Callable[..., Suite]] = {
     "cluttered_suite": cluttered_suite,
     "crowd_suite": crowd_suite,
     "crossing_suite": crossing_suite,
+    "corridor_suite": corridor_suite,
+    "doorway_suite": doorway_suite,
+    "l_hallway_suite": l_hallway_suite,
 }
 
 #: The book's saved suites: file name -> (generator, keyword arguments).
@@ -452,6 +709,9 @@ SUITE_FILES: dict[str, tuple[str, dict]] = {
     "crowd_50.json": ("crowd_suite", {"seed": 0}),
     "crossing_vertical.json": ("crossing_suite", {"direction": "vertical", "seed": 0}),
     "crossing_horizontal.json": ("crossing_suite", {"direction": "horizontal", "seed": 0}),
+    "corridor_36.json": ("corridor_suite", {"seed": 0}),
+    "doorway_30.json": ("doorway_suite", {"seed": 0}),
+    "l_hallway_30.json": ("l_hallway_suite", {"seed": 0}),
 }
 
 

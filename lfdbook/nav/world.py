@@ -722,6 +722,9 @@ class Episode:
         ``max_steps`` of :func:`rollout` stopped it before the goal or a collision.
     goal, robot_radius, ped_radius, goal_radius, scenario
         What the metrics need besides the trajectories.
+    collision_with
+        What the robot hit: ``"pedestrian"``, ``"obstacle"`` or ``"wall"`` (the world's
+        ``info["collision_with"]`` at the last step); ``None`` without a collision.
     """
 
     robot: np.ndarray
@@ -739,13 +742,15 @@ class Episode:
     ped_radius: float
     goal_radius: float
     scenario: Scenario
+    collision_with: str | None = None
 
     @property
     def outcome(self) -> str:
         """How the episode ended, in words: "success in 12.3 s", "collision at ...", ..."""
         t_end = self.num_steps * self.dt
         if self.collision:
-            return f"collision at {t_end:.1f} s"
+            kind = f" with a {self.collision_with}" if self.collision_with else ""
+            return f"collision{kind} at {t_end:.1f} s"
         if self.success:
             return f"success in {t_end:.1f} s"
         return f"time-out after {t_end:.1f} s"
@@ -841,4 +846,5 @@ def rollout(env, controller, scenario: Scenario | dict | None = None,
         dt=base.dt, success=bool(info["success"]), collision=bool(info["collision"]),
         truncated=bool(truncated or not terminated), goal=np.array(info["goal"]),
         robot_radius=base.robot_radius, ped_radius=base.ped_radius,
-        goal_radius=base.goal_radius, scenario=base.scenario)
+        goal_radius=base.goal_radius, scenario=base.scenario,
+        collision_with=info["collision_with"] if info["collision"] else None)
