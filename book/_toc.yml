@@ -24,6 +24,7 @@ parts:
           - file: executed/03c_local_controller
           - file: executed/03d_failure_prediction
           - file: executed/03e_pipeline
+          - file: executed/03f_static_geometry
   - caption: Several modes
     chapters:
       - file: chapters/04_cnep

@@ -147,7 +147,7 @@ def static_via_points(path, spacing: float, goal, obstacles, walls, radius: floa
         The via points; the last is the goal (never moved).
     routed : bool
         True when the plan passed through the geometry and the via points follow the static
-        map's A* route instead.
+        map's A* route instead: its corners, and points at most ``spacing`` apart between.
     """
     obst, w = check_obstacles(obstacles), check_walls(walls)
     radius = check_positive_float("radius", radius)
@@ -163,7 +163,14 @@ def static_via_points(path, spacing: float, goal, obstacles, walls, radius: floa
     route = _static_route(p[0], g, obst, w, clearance)
     if route is None:
         return vias, False
-    vias = via_points(np.vstack([p[:1], route]), spacing, goal=g)
+    # every corner of the route is a via point (chords between arc-length samples would cut
+    # the corners), with points at most ``spacing`` apart on the straight pieces between
+    route = np.vstack([p[:1], route[1:-1], g[None]])
+    seg = np.diff(route, axis=0)
+    k = np.maximum(np.ceil(np.hypot(seg[:, 0], seg[:, 1]) / spacing).astype(np.int64), 1)
+    idx = np.repeat(np.arange(seg.shape[0]), k)
+    frac = (np.arange(k.sum()) - np.repeat(np.cumsum(k) - k, k) + 1) / np.repeat(k, k)
+    vias = route[idx] + frac[:, None] * seg[idx]
     vias[:-1] = push_clear(vias[:-1], obst, w, clearance)[0]
     return vias, True
 
@@ -338,7 +345,7 @@ class NavigationPipeline:
         self.log.plan_steps.append(self._step)
         self.log.vias.append(self._vias)
 
-    def _advance(self, pos: np.ndarray) -> None:
+    def _advance(self, pos: np.ndarray, info) -> None:
         vias, k = self._vias, self._k
         d = np.hypot(vias[k:, 0] - pos[0], vias[k:, 1] - pos[1])
         # skip to the farthest via point that is reached, or to a later one that is nearer
@@ -347,6 +354,15 @@ class NavigationPipeline:
         if reached.size:
             j = max(j, int(reached[-1]) + 1)
         j = min(k + j, vias.shape[0] - 1)
+        obstacles, walls = info.get("obstacles"), info.get("walls")
+        if j > k and obstacles is not None and walls is not None and (
+                obstacles.shape[0] or walls.shape[0]):
+            # never skip to a via point behind a wall: back off to the last one in sight (a
+            # line of sight half the robot's width, so that a robot already close to a wall
+            # still sees along it)
+            while j > k and not path_is_clear(np.vstack([pos, vias[j]]), obstacles, walls,
+                                              0.5 * self.robot_radius):
+                j -= 1
         if j != k:
             self._k, self._best, self._since_progress = j, math.inf, 0
 
@@ -369,11 +385,11 @@ class NavigationPipeline:
         if self._vias is None:
             self._plan(info)
         else:
-            self._advance(pos)
+            self._advance(pos, info)
             if (self._blocked(pos, info) and self.log.replans < self.max_replans
                     and self._step - self._last_plan >= self.cooldown_steps):
                 self._plan(info)
-                self._advance(pos)
+                self._advance(pos, info)
         target = self._vias[self._k]
         self.local.set_goal(target)
         row = self.local.features(obs)

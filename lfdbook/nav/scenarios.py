@@ -465,9 +465,23 @@ def _apart(p, placed, distance) -> bool:
     return all(np.linalg.norm(p - q) >= distance for q in placed)
 
 
+def _rooms_and_corridor(half: float, length: float, room_half: float, room_depth: float
+                        ) -> list[list[float]]:
+    """Walls of a corridor ``|x| <= half``, ``|y| <= length / 2`` joining two rooms
+    ``|x| <= room_half`` of depth ``room_depth`` at its ends."""
+    end, outer = length / 2, length / 2 + room_depth
+    walls = [[-half, -end, -half, end], [half, -end, half, end]]
+    for sign in (-1.0, 1.0):
+        y0, y1 = sign * end, sign * outer
+        walls += [[-room_half, y0, -half, y0], [half, y0, room_half, y0],
+                  [-room_half, y0, -room_half, y1], [room_half, y0, room_half, y1],
+                  [-room_half, y1, room_half, y1]]
+    return walls
+
+
 def corridor_suite(seed: int = 0, *, n: int = 36, widths: tuple[float, ...] = (1.6, 2.2, 3.0),
-                   length: float = 15.0) -> Suite:
-    """A straight corridor with oncoming, overtaken and standing people (walls: ours).
+                   length: float = 9.0) -> Suite:
+    """A corridor between two rooms with oncoming, overtaken and standing people (ours).
 
     Parameters
     ----------
@@ -478,18 +492,22 @@ def corridor_suite(seed: int = 0, *, n: int = 36, widths: tuple[float, ...] = (1
     widths
         Corridor widths [m], wall to wall (ours: 1.6, 2.2 and 3.0 m; the robot is 0.5 m wide).
     length
-        Corridor length [m]: closed at both ends, centred on the origin along y.
+        Corridor length [m] along y, centred on the origin; rooms 7 m wide and 3 m deep at
+        both ends.
 
     Returns
     -------
     Suite
-        The 13 m task (0, -6.5) -> (0, 6.5) inside the corridor.  Per task: 1 or 2 *oncoming*
-        walkers (from y in [1, 5] m down to 0.5 m before the far end, 0.6-1.2 m/s, anywhere
-        across the corridor but 0.4 m from the walls), 0 or 1 *overtaken* walker (from y in
-        [-4.5, -2.5] m up to y = 4.5 m, 0.25-0.4 m/s, slower than the robot's 0.6 m/s) and 0 to
-        2 *standing* people against a wall (their surface 15-30 cm from it) at y in [-3.5, 3.5]
-        m.  Everybody starts at least 0.8 m from everybody else and 2 m from the robot; the
-        narrowest gap a standing person leaves is about 1 m, twice the robot's width.
+        The 13 m task (0, -6.5) -> (0, 6.5): from the lower room through the corridor to the
+        upper one.  Per task: 1 or 2 *oncoming* walkers (from y in [0, 4] m in the corridor,
+        anywhere across it but 0.4 m from the walls, to a far corner of the lower room, 0.6-1.2
+        m/s), 0 or 1 *overtaken* walker (from y in [-3.5, -1.5] m to a far corner of the upper
+        room, 0.25-0.4 m/s, slower than the robot's 0.6 m/s) and 0 to 2 *standing* people
+        against a corridor wall (their surface 15-30 cm from it) at y in [-3.5, 3.5] m.
+        Everybody starts at least 0.8 m from everybody else; the walkers leave the corridor
+        along its walls (they walk straight at their goals and the walls push them off).  The
+        rooms let the robot and the people get round each other at the ends: in a dead end
+        the SFM robot and a walker heading for the robot's start stand each other off.
     """
     n = check_positive_int("n", n)
     widths = tuple(check_positive_float("widths", w) for w in widths)
@@ -497,15 +515,17 @@ def corridor_suite(seed: int = 0, *, n: int = 36, widths: tuple[float, ...] = (1
         raise ValueError(f"widths must be non-empty and at least 1.4 m, got {widths}")
     length = check_positive_float("length", length)
     start, goal = np.array(CORRIDOR_START), np.array(CORRIDOR_GOAL)
-    if length / 2 < goal[1] + _ROBOT_RADIUS + WALL_MARGIN:
-        raise ValueError(f"length must leave room beyond the goal, got {length}")
+    if not 2 * 3.6 <= length <= 2 * (goal[1] - _ROBOT_RADIUS - WALL_MARGIN):
+        raise ValueError(f"length must lie in [7.2, 12.2] m, got {length}")
+    room_half, depth = 3.5, 7.5 - length / 2
     rng = _rng(seed)
     out = []
     for i in range(n):
         w = widths[i % len(widths)]
-        half, end = w / 2, length / 2
-        walls = _box(-half, -end, half, end)
+        half = w / 2
+        walls = _rooms_and_corridor(half, length, room_half, depth)
         lane = half - 0.4
+        corner = room_half - 0.5
         pos, goals, static, speeds = [], [], [], []
 
         def place(p, q, is_static, v, lists=(pos, goals, static, speeds)):
@@ -514,23 +534,24 @@ def corridor_suite(seed: int = 0, *, n: int = 36, widths: tuple[float, ...] = (1
 
         for _ in range(int(rng.integers(1, 3))):          # oncoming
             for _ in range(200):
-                p = np.array([rng.uniform(-lane, lane), rng.uniform(1.0, 5.0)])
+                p = np.array([rng.uniform(-lane, lane), rng.uniform(0.0, 4.0)])
                 if _apart(p, pos, 0.8):
-                    place(p, np.array([rng.uniform(-lane, lane), -end + 0.5]), False,
-                          rng.uniform(0.6, 1.2))
+                    side = 1.0 if rng.random() < 0.5 else -1.0
+                    place(p, np.array([side * corner, -7.0]), False, rng.uniform(0.6, 1.2))
                     break
         if rng.random() < 0.5:                             # overtaken
             for _ in range(200):
-                p = np.array([rng.uniform(-lane, lane), rng.uniform(-4.5, -2.5)])
+                p = np.array([rng.uniform(-lane, lane), rng.uniform(-3.5, -1.5)])
                 if _apart(p, pos, 0.8):
-                    place(p, np.array([p[0], 4.5]), False, rng.uniform(0.25, 0.4))
+                    side = 1.0 if rng.random() < 0.5 else -1.0
+                    place(p, np.array([side * corner, 7.0]), False, rng.uniform(0.25, 0.4))
                     break
         for _ in range(int(rng.integers(0, 3))):          # standing against a wall
             for _ in range(200):
                 side = 1.0 if rng.random() < 0.5 else -1.0
                 p = np.array([side * (half - _PED_RADIUS - rng.uniform(WALL_MARGIN, 0.3)),
                               rng.uniform(-3.5, 3.5)])
-                if _apart(p, pos, 0.8) and _apart(p, [start, goal], 2.0):
+                if _apart(p, pos, 0.8):
                     place(p, p, True, 0.0)
                     break
         out.append(_make(start, goal, pos, goals, static, speeds, CORRIDOR_BOUNDS, walls))
@@ -540,7 +561,7 @@ def corridor_suite(seed: int = 0, *, n: int = 36, widths: tuple[float, ...] = (1
 
 #: The arena of the doorway and L-hallway suites.
 DOORWAY_BOUNDS = ((-5.0, -6.0), (5.0, 6.0))
-L_HALLWAY_BOUNDS = ((-2.0, -7.0), (8.0, 5.0))
+L_HALLWAY_BOUNDS = ((-4.0, -9.0), (8.0, 5.0))
 
 
 def doorway_suite(seed: int = 0, *, n: int = 30,
@@ -601,7 +622,7 @@ def doorway_suite(seed: int = 0, *, n: int = 30,
 
 def l_hallway_suite(seed: int = 0, *, n: int = 30, widths: tuple[float, ...] = (1.8, 2.4)
                     ) -> Suite:
-    """An L-shaped hallway: up one leg, round the corner, along the other (walls: ours).
+    """An L-shaped hallway from a room: up one leg, round the corner, along the other (ours).
 
     Parameters
     ----------
@@ -615,29 +636,33 @@ def l_hallway_suite(seed: int = 0, *, n: int = 30, widths: tuple[float, ...] = (
     Returns
     -------
     Suite
-        The vertical leg ``|x| <= w/2``, y from -6 m to the corner, centred on (0, 3) m; the
-        horizontal leg ``|y - 3| <= w/2``, x up to 7 m.  The robot goes from (0, -5) to
-        (6, 3): a 14 m path round the inner corner (w/2, 3 - w/2).  People: one walker coming
-        down the vertical leg (from y in [-1, 2] m to y = -5.6 m, 0.6-1.2 m/s), with
-        probability 1/2 one walking from x in [3.5, 5.5] m along the horizontal leg to the
-        outer corner (where they stay), and 0 or 1 standing against a wall of either leg.
+        A room ``[-3, 3] x [-8, -5]`` m; from it the vertical leg ``|x| <= w/2`` up to the
+        corner, centred on (0, 3) m; the horizontal leg ``|y - 3| <= w/2``, x up to 7 m (a dead
+        end).  The robot goes from (0, -6.5) in the room to (6, 3): about 15 m round the inner
+        corner (w/2, 3 - w/2).  People: one walker coming down the vertical leg (from y in
+        [-1, 2] m to a far corner of the room, 0.6-1.2 m/s), with probability 1/2 one walking
+        from x in [3.5, 5.5] m along the horizontal leg to the outer corner (where they stay),
+        and with probability 1/2 one standing against a wall of either leg.
     """
     n = check_positive_int("n", n)
     widths = tuple(check_positive_float("widths", w) for w in widths)
     if not widths or min(widths) < 1.4:
         raise ValueError(f"widths must be non-empty and at least 1.4 m, got {widths}")
     rng = _rng(seed)
-    start, goal = np.array([0.0, -5.0]), np.array([6.0, 3.0])
+    start, goal = np.array([0.0, -6.5]), np.array([6.0, 3.0])
     out = []
     for i in range(n):
         w = widths[i % len(widths)]
         h = w / 2
-        walls = [[-h, -6.0, -h, 3.0 + h], [-h, 3.0 + h, 7.0, 3.0 + h], [7.0, 3.0 + h, 7.0, 3.0 - h],
-                 [7.0, 3.0 - h, h, 3.0 - h], [h, 3.0 - h, h, -6.0], [h, -6.0, -h, -6.0]]
+        walls = [[-h, -5.0, -h, 3.0 + h], [-h, 3.0 + h, 7.0, 3.0 + h],
+                 [7.0, 3.0 + h, 7.0, 3.0 - h], [7.0, 3.0 - h, h, 3.0 - h], [h, 3.0 - h, h, -5.0],
+                 [h, -5.0, 3.0, -5.0], [3.0, -5.0, 3.0, -8.0], [3.0, -8.0, -3.0, -8.0],
+                 [-3.0, -8.0, -3.0, -5.0], [-3.0, -5.0, -h, -5.0]]
         lane = h - 0.4
         p0 = np.array([rng.uniform(-lane, lane), rng.uniform(-1.0, 2.0)])
         pos = [p0]
-        goals = [np.array([rng.uniform(-lane, lane), -5.6])]
+        side = 1.0 if rng.random() < 0.5 else -1.0
+        goals = [np.array([side * 2.5, -7.5])]
         static, speeds = [False], [rng.uniform(0.6, 1.2)]
         if rng.random() < 0.5:
             p = np.array([rng.uniform(3.5, 5.5), 3.0 + rng.uniform(-lane, lane)])
