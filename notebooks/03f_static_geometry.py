@@ -337,7 +337,7 @@ if PROFILE == "full":
                                      "mean": row[key], "std": row[f"{key}_std"],
                                      "n": row["n"]})
     for m, ok in (("A*+EB", claim_astar), ("RND + reach", claim_reach)):
-        rows_out.append({"method": m, "dataset": "wall_suites", "metric": "no_wall_collisions",
+        rows_out.append({"method": m, "dataset": "wall_suites", "metric": "claim",
                          "mean": float(ok), "std": 0.0, "n": len(seeds)})
     for (s, a, b), t in tests.items():
         rows_out.append({"method": f"{a} vs {b}", "dataset": sg.SUITES[s][:-5],

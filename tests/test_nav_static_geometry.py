@@ -16,8 +16,7 @@ from lfdbook.nav import scenarios
 from lfdbook.nav.arbiter import Hysteresis
 from lfdbook.nav.baselines import AStarElasticBands
 from lfdbook.nav.geometry import push_clear, segment_offsets, static_clearance
-from lfdbook.nav.pipeline import (NavigationPipeline, path_is_clear, static_via_points,
-                                  via_points)
+from lfdbook.nav.pipeline import NavigationPipeline, path_is_clear, static_via_points, via_points
 from lfdbook.nav.planners import ElasticBand, OccupancyGrid
 from lfdbook.nav.sfm import SFMController
 from lfdbook.nav.world import Scenario, SocialNavEnv, rollout

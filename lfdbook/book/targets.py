@@ -91,6 +91,13 @@ TARGETS: list[Target] = [
     Target("figure_3_15", "Figure 3.15", "no FP", "cluttered_50", "collisions", 14.0,
            abs_tol=3.0),
     Target("figure_3_15", "Figure 3.15", "RND", "cluttered_50", "collisions", 0.0, abs_tol=1.0),
+    # Not in the thesis (its scenes have no walls): the book's suites with walls, notebook 03f.
+    Target("static_geometry", "Walls (the book's, 03f)", "A*+EB", "wall_suites", "claim",
+           "not a thesis claim: A* + Elastic Bands with the walls in its grid and band never "
+           "hits a wall or obstacle in the corridor, doorway and L-hallway suites"),
+    Target("static_geometry", "Walls (the book's, 03f)", "RND + reach", "wall_suites", "claim",
+           "not a thesis claim: the pipeline with failure prediction and the reach test never "
+           "hits a wall or obstacle in those suites (3 training seeds)"),
     # -- Chapter 4: CNEP -----------------------------------------------------------------
     *_table("table_4_1", "Table 4.1", "nearest_demo_mad", _MODES3, {
         "ProMP": [(0.017, 0.010), (0.312, 0.314), (0.199, 0.191)],

@@ -7,11 +7,12 @@ that baseline.  It knows nothing about the simulator: every input is a plain arr
 
 The three layers are
 
-* :class:`OccupancyGrid` -- a boolean grid rasterised from circles (pedestrians, obstacles),
-  each grown by an inflation distance so that the robot can be planned as a point;
+* :class:`OccupancyGrid` -- a boolean grid rasterised from circles (pedestrians, obstacles)
+  and wall segments, each grown by an inflation distance so that the robot can be planned as a
+  point;
 * :func:`astar` -- grid search with an octile heuristic and optional line-of-sight shortening;
 * :class:`ElasticBand` -- the A* path turned into a chain of overlapping free-space "bubbles"
-  that contracts like a rubber band and is pushed away from obstacles as they move;
+  that contracts like a rubber band and is pushed away from obstacles (and walls) as they move;
 
 and :class:`AStarElasticBandsController` ties them together as a velocity controller.
 
@@ -856,9 +857,10 @@ class AStarElasticBandsController:
 
     1. builds obstacle circles from the static obstacles and the pedestrians (optionally
        displaced along their velocity by ``prediction_time``);
-    2. (re)plans when needed: an :class:`OccupancyGrid` with every circle inflated by
-       ``robot_radius + inflation`` and :func:`astar` (Hart, Nilsson & Raphael 1968) from the
-       robot to the goal, then a fresh :class:`ElasticBand` (Quinlan & Khatib 1993);
+    2. (re)plans when needed: an :class:`OccupancyGrid` with every circle and wall segment
+       inflated by ``robot_radius + inflation`` and :func:`astar` (Hart, Nilsson & Raphael
+       1968) from the robot to the goal, then a fresh :class:`ElasticBand` (Quinlan & Khatib
+       1993) whose clearance and repulsion include the walls;
     3. otherwise updates the existing band: its first bubble moves to the robot, bubbles behind
        the robot are dropped and it deforms for ``band_iterations`` iterations;
     4. follows the band pure-pursuit style: it heads for the band point ``lookahead`` metres
