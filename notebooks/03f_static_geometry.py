@@ -35,7 +35,8 @@
 # builds a corridor meets the question at once. This notebook is this book's own: three suites
 # with walls (saved in `data/nav/`), five controllers, and what each does with the walls.
 #
-# * **SFM**: walls are one of the forces of the Social Force Model;
+# * **SFM**: walls are one of the forces of the Social Force Model (with a shorter wall range
+#   than the people's, as the section on the SFM shows);
 # * **A\* + EB**: A\* + Elastic Bands with the walls in its grid and in the band;
 # * **no FP**: the pipeline of 3e with the RND only watching;
 # * **RND**: the pipeline with RND failure prediction (the set-up of 3e);
@@ -58,6 +59,7 @@ from lfdbook.nav import plots, scenarios
 from lfdbook.nav.geometry import static_clearance
 from lfdbook.nav.pipeline import path_is_clear, static_via_points
 from lfdbook.nav.planners import OccupancyGrid
+from lfdbook.nav.sfm import ROBOT_SFM, SFMController
 from lfdbook.nav.world import SocialNavEnv, rollout
 from lfdbook.profiles import by_profile, get_profile
 from lfdbook.seeding import seed_everything
@@ -183,8 +185,8 @@ assert grid.is_free(door.start) and grid.is_free(door.goal)
 #    route instead; the people remain the local controller's business;
 # 2. **the reach test** (`static_reach`, 0.4 m): while $c(\mathbf p) < 0.4$ m the SFM drives,
 #    through a hysteresis like that of the failure predictor: on below 0.4 m, off after ten
-#    steps (1 s) above 0.6 m. At 0.4 m the SFM's wall force is 1.3 m/s², about the robot's
-#    acceleration limit: nearer, the wall is what the robot must react to.
+#    steps (1 s) above 0.6 m. A robot at its top speed of 1 m/s needs $v^2 / 2a = 0.33$ m to
+#    stop at its 1.5 m/s² limit; 0.4 m leaves a little more.
 #
 # The global CNP's plan for the L-hallway and the via points the pipeline drives to:
 
@@ -209,6 +211,41 @@ print(f"CNP plan clear of the walls: {path_is_clear(path, hall.obstacles, hall.w
 assert via_clear
 
 # %% [markdown]
+# ## The SFM's wall range
+#
+# The SFM pushes the robot off a wall with $A e^{-c/\lambda}$ ($A$ = 6.4 m/s², the people's
+# $\lambda$ = 0.25 m, Table B.1) and pulls it towards its goal with at most $v_0 / \tau$ =
+# 0.6 / 2.3 = 0.26 m/s². Heading straight at a wall the robot stops where the two balance,
+#
+# $$
+# c^\ast = \lambda \ln \frac{A \tau}{v_0} ,
+# $$
+#
+# 0.8 m with the people's range: the robot cannot even enter a corridor much narrower than 2 m,
+# since the ends of the walls beside the entrance push it back. The book's robot SFM among walls
+# (`sg.SFM_WALLS`) keeps everything of `ROBOT_SFM` but $\lambda$ = 0.1 m ($c^\ast$ = 0.32 m; at
+# contact the wall still pushes with 6.4 m/s², more than the robot's 1.5 m/s² braking). It is
+# the SFM controller below and the pipelines' fallback. Both ranges on the corridor suite:
+
+# %%
+corridor_tasks = suites["corridor"]
+widths = np.array([2 * sc.walls[0, 2] for sc in corridor_tasks])
+by_range = {}
+for name, params in (("people's range 0.25 m", ROBOT_SFM), ("SFM_WALLS, 0.1 m", sg.SFM_WALLS)):
+    ok = np.array([rollout(env, SFMController.for_env(env, params), sc).success
+                   for sc in corridor_tasks])
+    by_range[name] = {w: float(ok[widths == w].mean()) for w in np.unique(widths)}
+    print(f"{name:22s} success by corridor width: "
+          + ", ".join(f"{w:.1f} m {r:.2f}" for w, r in by_range[name].items()))
+lambda_star = {lam: lam * np.log(6.4 * 2.3 / 0.6) for lam in (0.25, 0.1)}
+print("balance distance c*: " + ", ".join(f"lambda {k} m -> {v:.2f} m"
+                                          for k, v in lambda_star.items()))
+
+# %% [markdown]
+# With the people's range the SFM fails in the narrow corridors (it stands at the entrance until
+# the time runs out); with the shorter range it gets through more often. The failures left are
+# face-offs with people in the corridor, where neither side gives way.
+#
 # ## Five controllers on the three suites
 #
 # `sg.run_grid` runs every controller on every task of every suite, the pipelines once per
@@ -224,14 +261,16 @@ cols = ("success", "pedestrian_collision", "wall_collision", "obstacle_collision
         "closest_distance", "static_clearance", "pzic")
 head = ("success", "ped coll", "wall coll", "obst coll", "closest [m]", "wall clr [m]", "PZIC")
 print(f"{'suite':10s}{'method':13s}{'runs':>5s}" + "".join(f"{h:>12s}" for h in head)
-      + f"{'SFM share':>11s}")
+      + f"{'SFM share':>11s}{'by reach':>10s}")
 for s in suites:
     for m in sg.METHODS:
         row = summary[m][s]
-        share = f"{row['fallback_fraction']:11.0%}" if "fallback_fraction" in row else ""
+        share = (f"{row['fallback_fraction']:11.0%}{row['reach_fraction']:10.0%}"
+                 if "fallback_fraction" in row else "")
         print(f"{s:10s}{m:13s}{row['n']:5d}" + "".join(f"{row[c]:12.2f}" for c in cols) + share)
 print("success and collisions: share of runs; closest distance (to a person), smallest wall "
-      "clearance and personal-zone entries: means per run")
+      "clearance and personal-zone entries: means per run; SFM share: steps the SFM drove, "
+      "by reach: steps it drove because a wall was within reach")
 
 # %% [markdown]
 # What the table shows (our `quick` and `full` runs; the checks at the end test the main

@@ -4,7 +4,8 @@ The thesis' scenes have people and nothing else; this module runs the same contr
 book's suites with walls (:func:`lfdbook.nav.scenarios.corridor_suite`, ``doorway_suite``,
 ``l_hallway_suite``):
 
-* ``"SFM"`` -- the Social Force Model controller (walls are one of its forces);
+* ``"SFM"`` -- the Social Force Model controller (walls are one of its forces), with the wall
+  range of :data:`SFM_WALLS`, which is also the pipelines' fallback;
 * ``"A*+EB"`` -- A* + Elastic Bands with the walls in its grid and in the band's repulsion;
 * ``"no FP"`` -- the pipeline of notebook 03e with the RND only watching;
 * ``"RND"`` -- the pipeline with RND failure prediction (the 03e set-up);
@@ -21,6 +22,7 @@ each episode; :func:`summarise` and :func:`paired_tests` make the notebook's tab
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import replace
 
 import numpy as np
 
@@ -31,12 +33,13 @@ from lfdbook.nav.baselines import AStarElasticBands
 from lfdbook.nav.geometry import static_clearance
 from lfdbook.nav.metrics import metrics_of_episode
 from lfdbook.nav.pipeline import NavigationPipeline
-from lfdbook.nav.sfm import SFMController
+from lfdbook.nav.sfm import ROBOT_SFM, SFMController
 from lfdbook.nav.world import SocialNavEnv, rollout
 from lfdbook.runner import run_jobs
 from lfdbook.validation import check_choice
 
-__all__ = ["COLLISION_KINDS", "LEARNED", "METHODS", "STATIC_REACH", "SUITES", "episode_row",
+__all__ = ["COLLISION_KINDS", "LEARNED", "METHODS", "SFM_WALLS", "STATIC_REACH", "SUITES",
+           "episode_row",
            "make_controller", "paired_tests", "pipeline_modules", "run_grid", "run_job",
            "summarise"]
 
@@ -46,9 +49,16 @@ SUITES = {"corridor": "corridor_36.json", "doorway": "doorway_30.json",
 #: The compared controllers; the learned ones run once per training seed.
 METHODS = ("SFM", "A*+EB", "no FP", "RND", "RND + reach")
 LEARNED = ("no FP", "RND", "RND + reach")
-#: [m] The reach test's distance: the SFM's wall force (``obstacle_strength`` 6.4 m/s^2,
-#: ``obstacle_range`` 0.25 m) is 1.3 m/s^2 at 0.4 m, close to the robot's 1.5 m/s^2 limit.
+#: [m] The reach test's distance: a robot at its top speed of 1 m/s needs 0.33 m to stop at
+#: its 1.5 m/s^2 limit; 0.4 m leaves a little more.
 STATIC_REACH = 0.4
+#: The robot's SFM among walls: :data:`lfdbook.nav.sfm.ROBOT_SFM` with a wall range of 0.1 m
+#: instead of 0.25 m.  The robot's goal pulls with at most ``0.6 / 2.3 = 0.26`` m/s^2, which
+#: balances the 6.4 m/s^2 wall force of range 0.25 m at 0.8 m from a wall: with the people's
+#: range the robot cannot enter a corridor much narrower than 2 m (the notebook measures it).
+#: With 0.1 m the balance is at 0.32 m, and 6.4 m/s^2 at contact still exceeds the robot's
+#: 1.5 m/s^2 braking.
+SFM_WALLS = replace(ROBOT_SFM, obstacle_range=0.1)
 #: What an episode can end on.
 COLLISION_KINDS = ("pedestrian", "wall", "obstacle")
 
@@ -74,14 +84,15 @@ def make_controller(method: str, env: SocialNavEnv, modules: Mapping | None = No
     """
     check_choice("method", method, METHODS)
     if method == "SFM":
-        return SFMController.for_env(env)
+        return SFMController.for_env(env, SFM_WALLS)
     if method == "A*+EB":
         return AStarElasticBands(env)
     if modules is None:
         raise ValueError(f"method {method!r} needs the trained modules")
     det = modules["rnd"]
     return NavigationPipeline(
-        modules["planner"], modules["local"], detector=det, fallback=SFMController.for_env(env),
+        modules["planner"], modules["local"], detector=det,
+        fallback=SFMController.for_env(env, SFM_WALLS),
         hysteresis=Hysteresis(det.threshold, 0.5 * det.threshold, 10),
         monitor_only=method == "no FP", dt=env.dt, robot_radius=env.robot_radius,
         static_reach=static_reach if method == "RND + reach" else None)
