@@ -229,7 +229,7 @@ assert via_clear
 
 # %%
 corridor_tasks = suites["corridor"]
-widths = np.array([2 * sc.walls[0, 2] for sc in corridor_tasks])
+widths = np.array([2 * sc.walls[1, 0] for sc in corridor_tasks])
 by_range = {}
 for name, params in (("people's range 0.25 m", ROBOT_SFM), ("SFM_WALLS, 0.1 m", sg.SFM_WALLS)):
     ok = np.array([rollout(env, SFMController.for_env(env, params), sc).success

@@ -151,8 +151,11 @@ def _drive(make):
     return episode, controller
 
 
-def test_sfm_keeps_off_the_corridor_walls():
-    episode, _ = _drive(SFMController.for_env)
+@pytest.mark.parametrize("params", ["robot", "walls"])
+def test_sfm_keeps_off_the_corridor_walls(params):
+    make = (SFMController.for_env if params == "robot"
+            else lambda env: sg.make_controller("SFM", env))
+    episode, _ = _drive(make)
     assert sg.episode_row(episode)["static_clearance"] > 0.0
 
 

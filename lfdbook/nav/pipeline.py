@@ -44,7 +44,12 @@ without walls or obstacles, so the thesis' experiments are unchanged.
   through its own :class:`~lfdbook.nav.arbiter.Hysteresis` (on below ``static_reach``, off
   after :data:`~lfdbook.nav.arbiter.HOLD_STEPS` steps above 1.5 ``static_reach``).  The local
   CNP's input row holds the via point and the nearest person only, so its failure predictor
-  cannot see a wall: this layer does what the failure predictor does for people.
+  cannot see a wall: this layer does what the failure predictor does for people.  With it
+  comes a **braking limit**: whoever drives, the commanded speed towards the nearest surface
+  is capped at ``BRAKE_FRACTION * sqrt(2 brake_accel c)`` for a clearance ``c``, the speed
+  from which the robot can still stop before touching it (the SFM's wall force alone grows
+  only within a few of its ranges of the wall, too late at the speed the local CNP hands over
+  with).
 
 Every component is duck-typed, so the pipeline runs with any planner that has
 ``plan(start, goal, ped_pos) -> plan`` with a ``mean`` (T, 2), any local controller with
@@ -59,14 +64,36 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from lfdbook.nav.arbiter import HOLD_STEPS, Arbiter, Hysteresis, count_switches
-from lfdbook.nav.geometry import push_clear, static_clearance
+from lfdbook.nav.geometry import push_clear, segment_offsets, static_clearance
 from lfdbook.nav.metrics import DEFAULT_ROBOT_RADIUS
 from lfdbook.nav.planners import NoPathError, OccupancyGrid, astar
 from lfdbook.nav.sfm import check_obstacles, check_walls
 from lfdbook.validation import check_positive_float, check_positive_int
 
-__all__ = ["NavigationPipeline", "PipelineLog", "path_is_clear", "static_via_points",
-           "via_points"]
+__all__ = ["BRAKE_FRACTION", "NavigationPipeline", "PipelineLog", "path_is_clear",
+           "static_via_points", "via_points"]
+
+#: Share of the stopping speed ``sqrt(2 a c)`` the braking limit allows towards a surface (the
+#: rest is the margin for the 0.1 s control period and the world's acceleration limit).
+BRAKE_FRACTION = 0.7
+
+
+def _nearest_surface(pos: np.ndarray, obstacles: np.ndarray, walls: np.ndarray
+                     ) -> tuple[float, np.ndarray]:
+    """Distance from ``pos`` to the nearest obstacle surface or wall, and the unit vector
+    pointing from that surface to ``pos``."""
+    best, away = math.inf, np.zeros(2)
+    if obstacles.shape[0]:
+        d = pos - obstacles[:, :2]
+        dist = np.hypot(d[:, 0], d[:, 1])
+        k = int(np.argmin(dist - obstacles[:, 2]))
+        best, away = float(dist[k] - obstacles[k, 2]), d[k] / max(float(dist[k]), 1e-9)
+    if walls.shape[0]:
+        off, dist = segment_offsets(pos[None], walls)
+        k = int(np.argmin(dist[0]))
+        if dist[0, k] < best:
+            best, away = float(dist[0, k]), off[0, k] / max(float(dist[0, k]), 1e-9)
+    return best, away
 
 
 def via_points(path, spacing: float, goal=None) -> np.ndarray:
@@ -263,13 +290,17 @@ class NavigationPipeline:
         Needs a fallback; with ``monitor_only`` it only records.
     robot_radius, static_margin
         [m] Via points keep ``robot_radius + static_margin`` from walls and obstacles.
+    brake_accel
+        [m/s^2] The deceleration the braking limit (with ``static_reach``) counts on: the
+        world's ``max_accel``.
     """
 
     def __init__(self, planner, local, *, detector=None, fallback=None, hysteresis=None,
                  via_spacing: float = 1.5, reach_radius: float = 0.6, stall_time: float = 3.0,
                  block_radius: float = 0.5, replan_cooldown: float = 2.0, max_replans: int = 10,
                  dt: float = 0.1, monitor_only: bool = False, static_reach: float | None = None,
-                 robot_radius: float = DEFAULT_ROBOT_RADIUS, static_margin: float = 0.2):
+                 robot_radius: float = DEFAULT_ROBOT_RADIUS, static_margin: float = 0.2,
+                 brake_accel: float = 1.5):
         if not callable(getattr(planner, "plan", None)):
             raise TypeError(f"planner must have a plan(start, goal, ped_pos) method, got "
                             f"{type(planner).__name__}")
@@ -306,6 +337,7 @@ class NavigationPipeline:
         self.robot_radius = check_positive_float("robot_radius", robot_radius)
         self.static_margin = check_positive_float("static_margin", static_margin,
                                                   allow_zero=True)
+        self.brake_accel = check_positive_float("brake_accel", brake_accel)
         self.reach_hysteresis = (None if self.static_reach is None else Hysteresis(
             -self.static_reach, -1.5 * self.static_reach, HOLD_STEPS))
         self.reset()
@@ -399,11 +431,12 @@ class NavigationPipeline:
             use_fallback = self.arbiter.decide(row)
             score, flag = self.arbiter.scores[-1], self.arbiter.flagged[-1]
         near = False
+        away = None
         if self.reach_hysteresis is not None:
             clr = math.inf
             if info["obstacles"].shape[0] or info["walls"].shape[0]:
-                clr = float(static_clearance(pos, info["obstacles"], info["walls"],
-                                             self.robot_radius)[0][0])
+                gap, away = _nearest_surface(pos, info["obstacles"], info["walls"])
+                clr = gap - self.robot_radius
             near = bool(self.reach_hysteresis.update(-clr)) and not self.monitor_only
             use_fallback = use_fallback or near
         if use_fallback:
@@ -416,6 +449,11 @@ class NavigationPipeline:
             speed = math.hypot(action[0], action[1])
             if cap is not None and speed > cap:  # velocity() is the raw CNP mean
                 action = action * (cap / speed)
+        if away is not None and not self.monitor_only:   # the braking limit
+            limit = BRAKE_FRACTION * math.sqrt(2.0 * self.brake_accel * max(clr, 0.0))
+            towards = -float(action @ away)
+            if towards > limit:
+                action = action + (towards - limit) * away
         self.log.mode.append("fallback" if use_fallback else "local")
         self.log.score.append(score)
         self.log.flagged.append(flag)
