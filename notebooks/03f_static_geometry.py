@@ -28,7 +28,8 @@
 # **Prerequisites**: notebooks 3a (the world, the SFM), 3d (failure prediction, the hand-over
 # with a hysteresis) and 3e (the whole pipeline, A\* + Elastic Bands). **Run time** of the
 # `quick` profile on the book's 2-core machine, with the modules of 3e already trained: about
-# 4 minutes.
+# 3 minutes (measured: 165 s of CPU time; 340 s of wall time while other jobs shared the
+# machine).
 #
 # The thesis' scenes hold people and nothing else, so none of its controllers ever had to keep
 # off a wall. The world of this book has wall segments and circular obstacles, and a reader who
@@ -68,7 +69,7 @@ get_profile(PROFILE)  # a clear error for an unknown profile
 seed_everything(SEED)
 t_start = time.perf_counter()
 seeds = by_profile(PROFILE, smoke=[SEED], quick=[SEED], full=[0, 1, 2])
-n_tasks = by_profile(PROFILE, smoke=3, quick=30, full=36)
+n_tasks = by_profile(PROFILE, smoke=3, quick=20, full=36)
 suites = {name: scenarios.book_suite(f)[:n_tasks] for name, f in sg.SUITES.items()}
 print(f"profile {PROFILE}: training seeds {seeds}; "
       + ", ".join(f"{len(s)} {name} tasks" for name, s in suites.items()))
@@ -186,7 +187,17 @@ assert grid.is_free(door.start) and grid.is_free(door.goal)
 # 2. **the reach test** (`static_reach`, 0.4 m): while $c(\mathbf p) < 0.4$ m the SFM drives,
 #    through a hysteresis like that of the failure predictor: on below 0.4 m, off after ten
 #    steps (1 s) above 0.6 m. A robot at its top speed of 1 m/s needs $v^2 / 2a = 0.33$ m to
-#    stop at its 1.5 m/s² limit; 0.4 m leaves a little more.
+#    stop at its 1.5 m/s² limit; 0.4 m leaves a little more. With it comes a **braking
+#    limit**: whoever drives, the commanded speed towards the nearest surface $\mathbf n$ is
+#    capped,
+#
+#    $$
+#    -\mathbf v \cdot \mathbf n \le 0.7 \sqrt{2 a\, c(\mathbf p)} ,
+#    $$
+#
+#    the speed from which the robot can still stop before touching it (0.7 leaves room for the
+#    control period). The SFM's wall force alone comes too late when the local CNP hands over
+#    at speed, heading for the wall.
 #
 # The global CNP's plan for the L-hallway and the via points the pipeline drives to:
 
@@ -242,9 +253,12 @@ print("balance distance c*: " + ", ".join(f"lambda {k} m -> {v:.2f} m"
                                           for k, v in lambda_star.items()))
 
 # %% [markdown]
-# With the people's range the SFM fails in the narrow corridors (it stands at the entrance until
-# the time runs out); with the shorter range it gets through more often. The failures left are
-# face-offs with people in the corridor, where neither side gives way.
+# On its own the SFM fails in the 1.6 m corridors with either range and in most of the 2.2 m
+# ones: its failures there are face-offs with people coming the other way, where neither side
+# gives way, and the shorter range does not help with those. What the shorter range is for is
+# the fallback: near walls the pipeline hands control to the SFM, which must then go where the
+# via points lead, and with the people's range it stops $c^\ast$ = 0.8 m short of anything in
+# its way, door posts included (the middle of a 1.2 m door is 0.35 m from each post).
 #
 # ## Five controllers on the three suites
 #
@@ -276,17 +290,20 @@ print("success and collisions: share of runs; closest distance (to a person), sm
 # What the table shows (our `quick` and `full` runs; the checks at the end test the main
 # points):
 #
-# * **A\* + EB** no longer touches a wall: the walls are in its grid, so its path runs at least
-#   $r + m$ from them, and in the band, which keeps it off them while it swerves round people.
-# * **The pipeline without the reach test** (no FP and RND) hits walls: the local CNP cuts the
-#   corners towards its via points and swerves round people without regard to the walls, and
-#   the RND, which sees only the via point and the nearest person, does not flag those states
-#   (compare its SFM share with the reach test's).
-# * **With the reach test** the SFM takes over near the walls and the wall collisions are gone;
-#   the SFM then drives a large share of each run in the narrow corridors and doors, where a
-#   wall is always near.
-# * **The SFM alone** keeps off the walls too (they are one of its forces), but it is slowed by
-#   the wall force in narrow places; its collisions, when any, are with people.
+# * **A\* + EB** never touches a wall and reaches every goal: the walls are in its grid, so its
+#   path runs at least $r + m$ from them, and in the band, which keeps it off them while it
+#   swerves round people. It passes people closer than the pipelines do, as in 3e.
+# * **The pipeline without the reach test** (no FP and RND) hits a wall in most runs, and in
+#   nearly every L-hallway run: the local CNP cuts the corners towards its via points and
+#   swerves round people without regard to the walls. The RND does hand over to the SFM for
+#   part of the steps (its SFM share), but for the people it sees, never for a wall: its input
+#   row has none.
+# * **With the reach test** (and its braking limit) no run hits a wall or a person; the SFM
+#   drives most of each run in the corridors and the L, where a wall is nearly always within
+#   reach. Its failures are all time-outs: no collision ends its runs.
+# * **The SFM alone** never collides either, but it has no plan: it heads straight for its goal
+#   and stands at the wall between, so it reaches no goal round the L's corner and only some of
+#   those behind the door (the ones it happens to face through the door).
 #
 # ## Paired tests
 #
@@ -332,10 +349,10 @@ plt.show()
 
 # %% [markdown]
 # The task shown is the first one on which the pipeline without the reach test hit a wall
-# (task 0 otherwise). A\* + EB keeps its distance from the walls everywhere and cuts the
-# L-hallway's corner at $r + m$; the pipeline with the reach test follows the same via points
-# as the one without, but where the latter runs into a wall the SFM takes over and slides along
-# it.
+# (task 0 otherwise). A\* + EB keeps its distance from the walls and cuts the L-hallway's
+# corner at $r + m$; the pipeline with the reach test follows the same via points as the ones
+# without, but where they run into a wall its SFM takes over and keeps off it; the SFM alone
+# stops where a wall stands between it and its goal.
 #
 # ## Checks
 
