@@ -250,22 +250,33 @@ def train_or_load(name: str, key_parts: Mapping, build: Callable[[], T], *,
     product = build()
     if path is None:
         return product
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
-    try:
+    def fill(tmp: Path) -> None:
         save(tmp, product)
         (tmp / KEY_FILE).write_text(json.dumps({"name": name, "key": path.name[len(name) + 1:],
                                                 "parts": json.loads(canonical_json(parts))},
                                                indent=1, sort_keys=True))
+
+    _write_entry(path, fill)
+    return product
+
+
+def _write_entry(path: Path, fill: Callable[[Path], None]) -> bool:
+    """Write an entry atomically: ``fill`` a temporary folder beside ``path``, then rename it
+    into place.  Returns False when another process wrote ``path`` first (theirs is kept)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
+    try:
+        fill(tmp)
         try:
             os.rename(tmp, path)
         except OSError:  # another process wrote the same entry first: keep theirs
             if not (path / KEY_FILE).is_file():
                 raise
+            return False
+        return True
     finally:
         if tmp.exists():
             shutil.rmtree(tmp, ignore_errors=True)
-    return product
 
 
 # -- moving entries between machines ------------------------------------------------------------
@@ -312,22 +323,13 @@ def unpack_entries(payload: bytes, root: str | Path) -> list[str]:
             target = root / name
             if (target / KEY_FILE).is_file():
                 continue
-            target.parent.mkdir(parents=True, exist_ok=True)
-            tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp",
-                                        dir=target.parent))
-            try:
-                prefix = name + "/"
-                mine = [m for m in members if m.name.startswith(prefix)]
-                for m in mine:
-                    m = m.replace(name=m.name[len(prefix):])
-                    tar.extract(m, tmp, filter="data")
-                try:
-                    os.rename(tmp, target)
-                    written.append(name)
-                except OSError:  # written meanwhile by someone else: keep theirs
-                    if not (target / KEY_FILE).is_file():
-                        raise
-            finally:
-                if tmp.exists():
-                    shutil.rmtree(tmp, ignore_errors=True)
+            prefix = name + "/"
+
+            def fill(tmp: Path, prefix=prefix) -> None:
+                for m in members:
+                    if m.name.startswith(prefix):
+                        tar.extract(m.replace(name=m.name[len(prefix):]), tmp, filter="data")
+
+            if _write_entry(target, fill):
+                written.append(name)
     return written

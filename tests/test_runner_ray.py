@@ -77,13 +77,19 @@ def _train_and_log(job, cache_dir, log_dir, crash_marker):
                                sources=cx.SOURCES, cache_dir=cache_dir)
 
 
-def test_a_killed_worker_loses_only_its_job_and_the_rerun_resumes(cluster, tmp_path):
-    store, log = tmp_path / "cache", tmp_path / "log"
+@pytest.fixture
+def crashing(tmp_path):
+    """``(fn, store, log, marker)``: :func:`_train_and_log` on a fresh cache, armed to crash."""
+    store, log, marker = tmp_path / "cache", tmp_path / "log", tmp_path / "crash-once"
     log.mkdir()
-    marker = tmp_path / "crash-once"
     marker.touch()
     fn = functools.partial(_train_and_log, cache_dir=str(store), log_dir=str(log),
                            crash_marker=str(marker))
+    return fn, store, log, marker
+
+
+def test_a_killed_worker_loses_only_its_job_and_the_rerun_resumes(cluster, crashing):
+    fn, store, log, _ = crashing
     with pytest.raises(ray.exceptions.RayError):
         run_jobs(fn, JOBS, executor=RayExecutor(threads=1, max_retries=0), progress=False)
     trained_first = len(list(log.iterdir()))
@@ -95,13 +101,8 @@ def test_a_killed_worker_loses_only_its_job_and_the_rerun_resumes(cluster, tmp_p
     assert trained_first >= 1 and trained_again < len(JOBS)  # the finished ones were kept
 
 
-def test_with_ray_retries_a_killed_worker_costs_nothing(cluster, tmp_path):
-    store, log = tmp_path / "cache", tmp_path / "log"
-    log.mkdir()
-    marker = tmp_path / "crash-once"
-    marker.touch()
-    fn = functools.partial(_train_and_log, cache_dir=str(store), log_dir=str(log),
-                           crash_marker=str(marker))
+def test_with_ray_retries_a_killed_worker_costs_nothing(cluster, crashing):
+    fn, _, _, marker = crashing
     results = run_jobs(fn, JOBS[2:], executor=RayExecutor(threads=1), progress=False)
     assert not marker.exists()  # the worker did die once, and Ray ran its job again
     assert [r["seed"] for r in results] == [0, 1]
