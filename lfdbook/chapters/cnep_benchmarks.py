@@ -608,7 +608,7 @@ def table_mad(result: dict, method: str, column: str) -> float | None:
 #: bimodal CNEP 0.56, CNMP 0.35); the effects need ``full`` (the regression test shows the
 #: bimodal one at 15k).  ``smoke`` only runs every cell.
 CNEP_PROFILES = {
-    "smoke": {"n_iters": 150, "stable_iters": 60, "seeds": (0,), "processes": 2,
+    "smoke": {"n_iters": 50, "stable_iters": 20, "seeds": (0,), "processes": 2,
               "sets_4_2": ("multimodal",), "sets_4_3": ("6_modes",), "sweep": "small"},
     "quick": {"n_iters": 4000, "stable_iters": 800, "seeds": (0,), "processes": 2,
               "sets_4_2": ("multimodal",), "sets_4_3": ("6_modes",), "sweep": "small"},
