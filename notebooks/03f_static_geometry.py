@@ -27,9 +27,8 @@
 #
 # **Prerequisites**: notebooks 3a (the world, the SFM), 3d (failure prediction, the hand-over
 # with a hysteresis) and 3e (the whole pipeline, A\* + Elastic Bands). **Run time** of the
-# `quick` profile on the book's 2-core machine, with the modules of 3e already trained: about
-# 3 minutes (measured: 165 s of CPU time; 340 s of wall time while other jobs shared the
-# machine).
+# `quick` profile on the book's 2-core machine, with the modules of 3e already trained: 139 s
+# (measured on an otherwise idle machine).
 #
 # The thesis' scenes hold people and nothing else, so none of its controllers ever had to keep
 # off a wall. The world of this book has wall segments and circular obstacles, and a reader who

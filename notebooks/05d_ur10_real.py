@@ -36,8 +36,8 @@
 # the beta-NLL); the Gaussian NLL of a conditional neural process (notebook 02); forward
 # kinematics and unit quaternions.
 #
-# **Time**: the `quick` profile ran in 135 s on one core of this book's 2-core build machine
-# (smoke: 18 s; `full`: about 20 minutes).
+# **Time**: the `quick` profile ran in 134 s on this book's 2-core build machine, otherwise
+# idle (smoke: 13 s; `full`: 27 minutes with other jobs sharing the machine).
 # ```
 
 # %% tags=["parameters"]
