@@ -26,7 +26,7 @@
 # **Before this**: notebooks 04a (the CNEP and its loss) and 04b (the via-point protocol and
 # Table 4.1). Concepts: validation vs test split, Welch's t-test.
 #
-# **Time**: `quick` about 3 minutes on 2 cores (16 trials of 800 iterations, one seed);
+# **Time**: `quick` 94 s on 2 cores, otherwise idle (16 trials of 800 iterations, one seed);
 # `full` 51 minutes here with other jobs on the cores (40 trials of 4,000 iterations, then
 # 3 seeds × 30,000 iterations for both sets of coefficients).
 # :::
