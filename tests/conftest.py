@@ -87,7 +87,9 @@ _TIME_PROPERTY = "lfdbook_notebook_time"
 
 # Test files that share the build folder: the notebooks write build/executed/smoke and the rendered
 # book is staged from those copies, so under pytest-xdist they run on one worker, in this order.
-BOOK_FILES = ("test_notebooks.py", "test_rendered_book.py")
+# The Ray tests join them, after them: their cluster is half a dozen processes, which beside a
+# notebook's own two worker processes would eat into that notebook's smoke budget.
+BOOK_FILES = ("test_notebooks.py", "test_rendered_book.py", "test_runner_ray.py")
 BOOK_GROUP = "book"
 
 
@@ -108,8 +110,8 @@ def pytest_collection_modifyitems(config, items):
     """Under pytest-xdist (``make test`` runs two workers), keep each test file on one worker.
 
     Every file becomes an ``xdist_group`` of its own, so module fixtures (trained models) are
-    built once, and the notebook and rendered-book files share one group, which goes first: it
-    is the longest and the rest of the suite fills the other worker beside it.
+    built once, and the notebook, rendered-book and Ray files share one group, which goes
+    first: it is the longest and the rest of the suite fills the other worker beside it.
     """
     if not os.environ.get("PYTEST_XDIST_WORKER"):
         return
