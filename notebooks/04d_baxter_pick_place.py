@@ -222,8 +222,8 @@ assert put.grasp == "stem" and abs(put.pose[2] - pp.place_pose("Put #1")[2]) < 1
 # `PRE_JITTER` = 3 cm off the line of approach, lift height ±2 cm, carry and pre-place offsets
 # ±1 cm). The pre-grasp jitter matters: without it, near the grasp the gripper's own pose
 # tells where the glass is in every demonstration, and a network trained on them can follow
-# its pose instead of the camera — which is what an earlier version of this notebook did: it
-# closed near the nominal grasp point wherever the glass stood. The 10 glass positions of a
+# its pose instead of the camera, and then closes near the nominal grasp point wherever the
+# glass stands. The 10 glass positions of a
 # scenario are stratified: nine on a 3 × 3 grid over the square (jittered a little), one at
 # random, so that the corners are taught too. The carry
 # goes in front of the rack (the glass's centre at `CARRY_X`) to the target's side and only
@@ -313,8 +313,8 @@ plt.show()
 # (the table around the glass's start and the rack, `pp.camera_view`), and each crop is
 # described by its coordinates along the 8 directions in which it varies most
 # (`pp.PCAFeatures` with one region per crop, a seeded randomised SVD; the views are cached
-# under `build/cache/baxter_pick_place`). An earlier version used the whole 96 × 72 image:
-# there the glass covers a few pixels, the PCA spent its components on the glass's flight
+# under `build/cache/baxter_pick_place`). Why not the whole 96 × 72 image? There the glass
+# covers a few pixels, the PCA spent its components on the glass's flight
 # across the table, and the grasp did not follow the glass well enough; the crops make where
 # the glass stands and which places are taken what the features describe. This keeps what
 # the thesis needs from its features: a vector that changes with where the glass is and with
@@ -384,23 +384,23 @@ plt.show()
 # repeats them):
 #
 # * **The time input.** These trajectories change pace abruptly (the gripper closes within
-#   0.6 s, the arm stops at the grasp). In our development trials (not re-run here; Exercise 3
-#   repeats them) a network with the plain time $t$ as its only time input learned them too
-#   smoothly and closed the gripper short of the glass. We give the CNEP the positional
+#   0.6 s, the arm stops at the grasp). A network with the plain time $t$ as its only time
+#   input learns them too smoothly and closes the gripper short of the glass (Exercise 3 lets
+#   you see it). We give the CNEP the positional
 #   encoding of Chapter 5 next to $t$ (`phase="linear+pe"`); the gate, the experts and the loss
 #   are unchanged.
 # * **The weight of the image.** Every dimension of $SM$ is standardised, so the 16 features
 #   and the 8 pose and gripper values enter the encoder on the same scale. Pose and gripper
 #   change most with the *phase* of a run (approach, carry, place), the features most with the
-#   *scene*. At equal weights, in our development trials (not re-run here; Exercise 3), the
-#   gate split the two stem scenarios by phase (one expert before the wrist roll, one after)
-#   instead of by scene. The features are therefore scaled by `feature_gain` = 3 after
+#   *scene*. At equal weights the gate can split the two stem scenarios by phase (one expert
+#   before the wrist roll, one after) instead of by scene (Exercise 3). The features are
+#   therefore scaled by `feature_gain` = 3 after
 #   standardising, so that what the camera sees weighs more in the representation that the
 #   gate reads. (In the thesis, 1280 feature dimensions stood against 8.)
 # * **Where the glass is, given to the experts directly.** With only the latent, the experts
-#   learned each scenario's path but not where to grasp: in the previous version of this
-#   notebook (full profile, 3 seeds) the median closing error was 27.8 mm, as large as a
-#   blind controller's 26.3 mm, and 6 of 60 single runs succeeded. The glass-crop features of
+#   learn each scenario's path but not where to grasp: the closing error is then about as
+#   large as a blind controller's (the chapter page's notes give the numbers). The glass-crop
+#   features of
 #   the run's **first** camera frame (where the glass stood when the run began) now also
 #   enter the encoder and every expert as task parameters $\gamma$ (`gamma="glass"`; the
 #   CNEP's `d_gamma`, as the CNP of Chapter 3 takes its task parameters). The current frame
@@ -408,9 +408,9 @@ plt.show()
 #   what $\gamma$ adds is a memory of one picture taken at the start. Exercise 3 trains with
 #   `gamma="none"`.
 # * **Restarts when the gate splits badly.** A mixture of experts can settle early into a poor
-#   split. In the previous version of this notebook, training seed 0 gave scenarios 1 and 2 the
-#   same expert and shared scenario 3 between two experts by phase (one for about the first half
-#   of the run, one for the rest); with 40,000 iterations instead of 20,000 the split stayed. Such
+#   split: e.g. scenarios 1 and 2 on the same expert and scenario 3 shared between two experts
+#   by phase (one for about the first half of the run, one for the rest), a split that more
+#   iterations do not undo (the chapter page's notes). Such
 #   a gate shows without labels: `lfdbook.models.cnep.gate_information` is the mutual information
 #   between the demonstration and the expert the gate picks at one of its steps, divided by $\log
 #   K$. It is 1 when every expert answers an equal share of the demonstrations and each
@@ -576,8 +576,8 @@ print("check: the prediction moves at least half as much as the demonstrations d
 # %% [markdown]
 # Where that check is True, the prediction follows the glass: moving the glass features to
 # those of the nominal spot moves the predicted next pose by about as much as the two
-# demonstrations differ, and the one-step error is a fraction of that. In the previous version
-# of this notebook, without $\gamma$, the same check came out the other way (the prediction
+# demonstrations differ, and the one-step error is a fraction of that. Without $\gamma$
+# (`gamma="none"`), the same check comes out the other way (the prediction
 # moved by 1-10 mm where the demonstrations differed by 40): the glass position is a small part
 # of the variation of $SM(t)$ (a few centimetres against half a metre of motion over a run),
 # and through the averaged latent alone the network learned each scenario's path and the gate
@@ -845,8 +845,8 @@ print(f"wall time {time.perf_counter() - notebook_start:.1f} s")
 #    train with `feature_gain=1` (the features on the same scale as the pose) and print the
 #    expert map. Which scenarios share an expert, and at which step of their demonstrations
 #    does the gate change its mind? Then try `phase="linear"`: where do the runs fail?
-#    Finally `gamma="none"` (the glass only through the latent, as in the previous version of
-#    this notebook) and `gamma_to_encoder=False` ($\gamma$ for the experts only, the gate
+#    Finally `gamma="none"` (the glass only through the latent) and `gamma_to_encoder=False`
+#    ($\gamma$ for the experts only, the gate
 #    blind to it): print the closing errors and the expert maps of both.
 # 4. Change the scene a third time, after the glass is on its place. What should a controller
 #    do then, and what does this one do?
