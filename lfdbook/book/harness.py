@@ -422,6 +422,14 @@ def main(argv: list[str] | None = None) -> int:
         else:
             p.add_argument("--out", type=Path, default=None,
                            help="where _build/html goes (default: the staging folder)")
+    p = sub.add_parser("robustness", help="every notebook under several seeds "
+                       "(writes results/robustness.json)")
+    p.add_argument("--profile", default=DEFAULT_PROFILE)
+    p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--force", action="store_true", help="re-execute even if unchanged")
+    p.add_argument("--build-dir", type=Path, default=BUILD_DIR)
+    p.add_argument("names", nargs="*", help="notebook names (default: all)")
     sub.add_parser("check")
     args = parser.parse_args(argv)
     headless.apply_defaults()
@@ -435,6 +443,15 @@ def main(argv: list[str] | None = None) -> int:
         print("\n".join(problems) or "[lfdbook] notebooks: all checks pass")
         return 1 if problems else 0
     try:
+        if args.command == "robustness":
+            from lfdbook.book.robustness import run_robustness
+
+            runs = run_robustness(args.seeds, names=args.names or None, profile=args.profile,
+                                  jobs=args.jobs, build_dir=args.build_dir, force=args.force)
+            failed = [r for r in runs if not r.passed]
+            for r in failed:
+                print(f"[lfdbook] seed {r.seed}: {r.error}", file=sys.stderr)
+            return 1 if failed else 0
         if args.command == "execute":
             records = execute_all(args.profile, build_dir=args.build_dir, force=args.force,
                                   names=args.names or None, jobs=args.jobs, keep_going=True)
