@@ -8,7 +8,21 @@ import random
 
 import numpy as np
 
-__all__ = ["check_seed", "seed_everything"]
+__all__ = ["check_seed", "seed_everything", "shifted_seeds"]
+
+
+def shifted_seeds(seeds, base: int) -> tuple[int, ...]:
+    """The training seeds of a profile for a notebook whose ``SEED`` is ``base``: each of
+    ``seeds`` (offsets from 0) plus ``base``, so that ``SEED = 0`` keeps the profile's own seeds
+    and another ``SEED`` trains on seeds no other ``SEED`` uses first.
+
+    >>> shifted_seeds((0, 1, 2), 1)
+    (1, 2, 3)
+    """
+    base = check_seed(base)
+    if isinstance(seeds, str | bytes) or not hasattr(seeds, "__iter__"):
+        raise TypeError(f"seeds must be a sequence of integers, got {seeds!r}")
+    return tuple(check_seed(base + check_seed(s)) for s in seeds)
 
 
 def check_seed(seed: object) -> int:

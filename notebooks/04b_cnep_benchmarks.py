@@ -53,7 +53,7 @@ from lfdbook.seeding import seed_everything
 
 get_profile(PROFILE)  # a clear error for an unknown profile
 seed_everything(SEED)
-cfg = cx.profile_settings(PROFILE)
+cfg = cx.profile_settings(PROFILE, SEED)
 print(f"profile {PROFILE}: {cfg['n_iters']} iterations per network, seeds {cfg['seeds']}, "
       f"Stable MP {cfg['stable_iters']} iterations")
 notebook_start = time.perf_counter()
@@ -168,7 +168,7 @@ for name in ("bimodal", "multimodal"):
 # (`lfdbook.baselines.stable_mp`; its deviations from the original are listed there).
 
 # %%
-jobs = cx.all_jobs(PROFILE)
+jobs = cx.all_jobs(PROFILE, SEED)
 start = time.perf_counter()
 runs = cx.run_grid(jobs, processes=cfg["processes"],
                    cache_dir=cx.CACHE_DIR if PROFILE == "full" else None)

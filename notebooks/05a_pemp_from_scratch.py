@@ -51,7 +51,7 @@ from lfdbook.seeding import seed_everything
 
 get_profile(PROFILE)  # a clear error for an unknown profile
 seed_everything(SEED)
-cfg = px.PERIODIC_PROFILES[PROFILE]
+cfg = px.profile_settings(PROFILE, SEED)
 print(f"profile {PROFILE}: sets {cfg['sets']}, seeds {cfg['seeds']}, {cfg['n_iters']} "
       f"iterations per training, {len(cfg['counts'])} ProMP basis counts")
 notebook_start = time.perf_counter()
@@ -237,7 +237,7 @@ plt.show()
 
 # %%
 examples = {name: px.example_test_indices(setups[name]) for name in cfg["sets"]}
-jobs = px.periodic_jobs(PROFILE, examples)
+jobs = px.periodic_jobs(PROFILE, examples, seed=SEED)
 train_start = time.perf_counter()
 runs = px.run_periodic_grid(jobs, processes=2)
 train_wall = time.perf_counter() - train_start

@@ -53,7 +53,7 @@ from lfdbook.sim.meshcat_scene import scene_from_mujoco
 
 get_profile(PROFILE)  # a clear error for an unknown profile
 seed_everything(SEED)
-cfg = ax.ADROIT_PROFILES[PROFILE]
+cfg = ax.profile_settings(PROFILE, SEED)
 print(f"profile {PROFILE}: {cfg['n_per_count']} demonstrations per strike count, "
       f"{cfg['n_iters']} iterations per network, training seeds {cfg['seeds']}, "
       f"{cfg['n_rollouts']} test episodes per model and seed")

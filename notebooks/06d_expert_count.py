@@ -53,7 +53,7 @@ from lfdbook.seeding import seed_everything
 
 get_profile(PROFILE)  # a clear error for an unknown profile
 seed_everything(SEED)
-cfg = ec.profile_settings(PROFILE)
+cfg = ec.profile_settings(PROFILE, SEED)
 MODES = cfg["mode_counts"]
 SEEDS = cfg["seeds"]
 print(f"profile {PROFILE}: {cfg['n_iters']} iterations per network, seeds {SEEDS}, "
@@ -140,7 +140,7 @@ assert example["usage_above"] == 4 and example["winners_above"] == 2
 # score best on the validation split.
 
 # %%
-groups = ec.profile_specs(PROFILE)
+groups = ec.profile_specs(PROFILE, SEED)
 start = time.perf_counter()
 specs = sorted((s for g in groups.values() for s in g), key=lambda s: s["seed"])
 models = dict(zip([ec.spec_id(s) for s in specs],

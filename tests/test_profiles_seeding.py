@@ -44,3 +44,29 @@ def test_same_seed_same_numbers():
 def test_bad_seed(bad, exc):
     with pytest.raises(exc, match="seed"):
         check_seed(bad)
+
+
+def test_shifted_seeds_keep_seed_zero_and_move_the_others():
+    from lfdbook.seeding import shifted_seeds
+
+    assert shifted_seeds((0, 1, 2), 0) == (0, 1, 2)
+    assert shifted_seeds((0, 1, 2), 2) == (2, 3, 4)
+    assert shifted_seeds([0], 5) == (5,)
+    with pytest.raises(TypeError, match="seeds"):
+        shifted_seeds(3, 1)
+    with pytest.raises(ValueError):
+        shifted_seeds((0,), -1)
+
+
+def test_chapter_settings_follow_the_notebook_seed():
+    from lfdbook.chapters import adroit_hammer, cnep_benchmarks, expert_count, pemp_from_scratch
+
+    for module in (adroit_hammer, cnep_benchmarks, expert_count, pemp_from_scratch):
+        zero, one = module.profile_settings("quick"), module.profile_settings("quick", 1)
+        assert one["seeds"] == tuple(s + 1 for s in zero["seeds"]), module.__name__
+    assert {j["seed"] for j in cnep_benchmarks.all_jobs("quick", 2)} == {
+        s + 2 for s in cnep_benchmarks.profile_settings("quick")["seeds"]}
+    assert {j["seed"] for j in pemp_from_scratch.periodic_jobs("quick", seed=1)} == set(
+        pemp_from_scratch.profile_settings("quick", 1)["seeds"])
+    assert {s["seed"] for s in expert_count.profile_specs("quick", 1)["over"]} == set(
+        expert_count.profile_settings("quick", 1)["seeds"])

@@ -62,6 +62,17 @@ ADROIT_PROFILES = {
 TEST_SEED_BASE = 50_000
 
 
+def profile_settings(profile: str, seed: int = 0) -> dict:
+    """A copy of :data:`ADROIT_PROFILES` for ``profile`` (ValueError for an unknown one), its
+    training seeds shifted by the notebook's ``seed`` (:func:`lfdbook.seeding.shifted_seeds`)."""
+    from lfdbook.profiles import get_profile
+    from lfdbook.seeding import shifted_seeds
+
+    cfg = dict(ADROIT_PROFILES[get_profile(profile).name])
+    cfg["seeds"] = shifted_seeds(cfg["seeds"], seed)
+    return cfg
+
+
 def demonstrations_of(demo_set: adroit.DemoSet) -> Demonstrations:
     """The recorded actions as :class:`Demonstrations` with the 2-D context."""
     return Demonstrations(demo_set.actions, context=demo_set.context,

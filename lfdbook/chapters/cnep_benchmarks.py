@@ -623,14 +623,20 @@ TABLE_4_3_SETS = {"2_modes": "modes_2", "4_modes": "multimodal", "6_modes": "mod
 TABLE_4_3_EXPERTS = (2, 4, 8)
 
 
-def profile_settings(profile: str) -> dict:
-    """A copy of :data:`CNEP_PROFILES` for ``profile`` (ValueError for an unknown one)."""
-    return dict(CNEP_PROFILES[get_profile(profile).name])
+def profile_settings(profile: str, seed: int = 0) -> dict:
+    """A copy of :data:`CNEP_PROFILES` for ``profile`` (ValueError for an unknown one), its
+    training seeds shifted by the notebook's ``seed`` (:func:`lfdbook.seeding.shifted_seeds`)."""
+    from lfdbook.seeding import shifted_seeds
+
+    cfg = dict(CNEP_PROFILES[get_profile(profile).name])
+    cfg["seeds"] = shifted_seeds(cfg["seeds"], seed)
+    return cfg
 
 
-def table_jobs(table: str, profile: str) -> list[dict]:
-    """The trainings behind ``table`` (``"4.1"``, ``"4.2"`` or ``"4.3"``) under ``profile``."""
-    p = profile_settings(profile)
+def table_jobs(table: str, profile: str, seed: int = 0) -> list[dict]:
+    """The trainings behind ``table`` (``"4.1"``, ``"4.2"`` or ``"4.3"``) under ``profile``, for
+    the notebook's ``seed`` (see :func:`profile_settings`)."""
+    p = profile_settings(profile, seed)
     jobs = []
     for seed in p["seeds"]:
         if table == "4.1":
@@ -657,13 +663,14 @@ def table_jobs(table: str, profile: str) -> list[dict]:
     return jobs
 
 
-def all_jobs(profile: str) -> list[dict]:
-    """Every distinct training of the chapter under ``profile``, Table 4.1's first."""
+def all_jobs(profile: str, seed: int = 0) -> list[dict]:
+    """Every distinct training of the chapter under ``profile`` (for the notebook's ``seed``),
+    Table 4.1's first."""
     from lfdbook.cache import canonical_json
 
     seen, out = set(), []
     for table in ("4.1", "4.2", "4.3"):
-        for job in table_jobs(table, profile):
+        for job in table_jobs(table, profile, seed):
             key = canonical_json(check_job(job), name="job")
             if key not in seen:
                 seen.add(key)

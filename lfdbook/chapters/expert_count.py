@@ -760,17 +760,21 @@ PROFILES = {
 VARIANT_BATCH_SCALE = 0.0
 
 
-def profile_settings(profile: str) -> dict:
-    """A copy of :data:`PROFILES` for ``profile`` (ValueError for an unknown one)."""
+def profile_settings(profile: str, seed: int = 0) -> dict:
+    """A copy of :data:`PROFILES` for ``profile`` (ValueError for an unknown one), its training
+    seeds shifted by the notebook's ``seed`` (:func:`lfdbook.seeding.shifted_seeds`)."""
     from lfdbook.profiles import get_profile
+    from lfdbook.seeding import shifted_seeds
 
-    return dict(PROFILES[get_profile(profile).name])
+    cfg = dict(PROFILES[get_profile(profile).name])
+    cfg["seeds"] = shifted_seeds(cfg["seeds"], seed)
+    return cfg
 
 
-def profile_specs(profile: str) -> dict[str, list[dict]]:
+def profile_specs(profile: str, seed: int = 0) -> dict[str, list[dict]]:
     """The trainings of ``profile`` by role: ``"over"`` (K = :data:`N_EXPERTS`), ``"oracle"``
     (K = the true mode count) and ``"variant"`` (K = 8 without the batch-entropy term)."""
-    p = profile_settings(profile)
+    p = profile_settings(profile, seed)
     out: dict[str, list[dict]] = {"over": [], "oracle": [], "variant": []}
     for seed in p["seeds"]:
         for n in p["mode_counts"]:

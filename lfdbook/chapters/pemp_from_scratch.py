@@ -185,15 +185,26 @@ def train_periodic(kind: str, setup: PeriodicSetup, *, n_iters: int, seed: int =
             "curve": curve, "examples": examples, "model": model}
 
 
-def periodic_jobs(profile: str, example_tests: dict | None = None) -> list[dict]:
+def profile_settings(profile: str, seed: int = 0) -> dict:
+    """A copy of :data:`PERIODIC_PROFILES` for ``profile`` (ValueError for an unknown one), its
+    training seeds shifted by the notebook's ``seed`` (:func:`lfdbook.seeding.shifted_seeds`)."""
+    from lfdbook.seeding import shifted_seeds
+
+    if profile not in PERIODIC_PROFILES:
+        raise ValueError(f"profile must be one of {sorted(PERIODIC_PROFILES)}, got {profile!r}")
+    cfg = dict(PERIODIC_PROFILES[profile])
+    cfg["seeds"] = shifted_seeds(cfg["seeds"], seed)
+    return cfg
+
+
+def periodic_jobs(profile: str, example_tests: dict | None = None, seed: int = 0) -> list[dict]:
     """The trainings of one profile: PEMP and CNMP on every set and seed, plus the smaller PEMPs
     on the simple set (Figure 5.4's model-size comparison); the big ones first.
 
-    ``example_tests`` maps a set name to the test indices whose predictions to keep.
+    ``example_tests`` maps a set name to the test indices whose predictions to keep; ``seed`` is
+    the notebook's (see :func:`profile_settings`).
     """
-    if profile not in PERIODIC_PROFILES:
-        raise ValueError(f"profile must be one of {sorted(PERIODIC_PROFILES)}, got {profile!r}")
-    cfg = PERIODIC_PROFILES[profile]
+    cfg = profile_settings(profile, seed)
     examples = example_tests or {}
     common = {"n_iters": cfg["n_iters"], "eval_every": cfg["eval_every"],
               "setup": cfg["setup"]}
