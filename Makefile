@@ -5,6 +5,7 @@
 #   make lab         JupyterLab; the .py notebook sources open as notebooks
 #   make reproduce   every notebook with PROFILE=full (writes results/*.json); RUNNER=ray
 #                    runs the trainings on Ray, NOTEBOOKS="04c_baxter_obstacle ..." picks some
+#   make robustness  every notebook's quick run with SEED = 0, 1, 2 (results/robustness.json)
 #   make lint        ruff over lfdbook, tests, notebooks, benchmarks
 #   make lock        re-resolve environment.lock from pyproject.toml (pip-compile)
 #   make clean       remove build products (keeps .venv and caches); make distclean: all
@@ -40,10 +41,10 @@ export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
 export TQDM_MININTERVAL ?= 5
 
-.PHONY: help setup book test lab reproduce lint lock clean distclean mathjax
+.PHONY: help setup book test lab reproduce robustness lint lock clean distclean mathjax
 
 help:
-	@sed -n '2,11p' Makefile | sed 's/^# \{0,1\}//'
+	@sed -n '2,12p' Makefile | sed 's/^# \{0,1\}//'
 
 $(STAMP): environment.lock environment.nodeps.lock pyproject.toml
 	@echo "[make] setting up $(VENV) from environment.lock"
@@ -81,6 +82,10 @@ lab: setup
 
 reproduce: setup
 	$(PY) -m lfdbook.book.harness execute --profile full $(NOTEBOOKS)
+
+# Every notebook's quick run under SEED = 0, 1 and 2 -> results/robustness.json (unchanged runs reused).
+robustness: setup
+	$(PY) -m lfdbook.book.harness robustness --profile quick --seeds 0 1 2 --jobs $(BOOK_JOBS) $(NOTEBOOKS)
 
 lint: setup
 	$(VENV)/bin/ruff check lfdbook tests notebooks benchmarks

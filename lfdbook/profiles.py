@@ -8,6 +8,12 @@ profile    used by                                budget per notebook (2 CPU)
 ``full``   ``make reproduce``                     30 min: the report numbers
 =========  =====================================  ==========================
 
+What each profile checks: ``smoke`` runs every cell with tiny budgets, so its asserts are the
+structural ones (shapes, a model built by hand equals the package's, a loss term equals its value
+worked on paper, a file round-trips); the effects are asserted under ``quick`` (what holds for
+seeds 0, 1 and 2, recorded in ``results/robustness.json``) and ``full``, and by the effect tests
+(``tests/*_effect.py``) on reduced settings.
+
 Use :func:`by_profile` to pick a setting per profile, e.g.
 ``num_iters = by_profile(PROFILE, smoke=20, quick=2_000, full=50_000)``.
 """
@@ -32,7 +38,7 @@ class Profile:
 
 
 PROFILES: dict[str, Profile] = {
-    "smoke": Profile("smoke", 60.0, "every cell runs and every check holds (make test)"),
+    "smoke": Profile("smoke", 60.0, "every cell runs and every structural check holds (make test)"),
     "quick": Profile("quick", 300.0, "results that already show the thesis' effect (make book)"),
     "full": Profile("full", 1800.0, "the numbers in the reproduction report (make reproduce)"),
 }

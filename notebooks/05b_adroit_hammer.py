@@ -529,9 +529,11 @@ if PROFILE == "full":
 #   same way, and every measure comes from the simulator. PEMP is the only one that both
 #   drives the nail and keeps the hammer in most episodes; CNMP keeps the hammer but does not
 #   swing; ProMP drives the nail with its first strike and then loses the hammer.
-# * Two changes to the thesis' recipe were needed and are measured in the `full` profile: the
-#   $\beta$-NLL instead of the plain NLL (joints that hold still drown the swing otherwise),
-#   and a faster positional encoding for 200-step episodes.
+# * Two changes to the thesis' model and loss were needed and are measured in the `full`
+#   profile: the $\beta$-NLL instead of the plain NLL (joints that hold still drown the swing
+#   otherwise), and a faster positional encoding for 200-step episodes. The optimiser's settings
+#   differ too: Adam at 1e-3 with a cosine decay (the author: a constant 3e-4), in batches of 32
+#   episodes with up to 5 observed points, so that training takes CPU minutes.
 #
 # ## Exercises
 #

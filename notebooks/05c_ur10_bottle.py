@@ -35,11 +35,13 @@
 #    Figure 5.9;
 # 4. the generated trajectories run on the simulated robot, and what they do to the cap.
 #
-# One change to the thesis' recipe: the networks train on the **beta-NLL** of Seitzer et al.
-# (2022) instead of the plain Gaussian negative log-likelihood the thesis uses. Five of our seven
+# Two changes to the thesis' recipe. The networks train on the **beta-NLL** of Seitzer et al.
+# (2022) instead of the plain Gaussian negative log-likelihood the thesis uses: five of our seven
 # columns are exactly constant, and with the plain NLL PEMP then hardly learns wrist 3 (its
 # error stays near that of a flat prediction); the section "Plain NLL against beta-NLL" at the
-# end shows it.
+# end shows it. And the optimiser is Adam at 1e-3 with a cosine decay, in batches of 16
+# trajectories, instead of the author's constant 3e-4, so that the networks learn in CPU minutes
+# (notebook 05a explains the learning rate).
 
 # %% tags=["parameters"]
 PROFILE = "quick"
@@ -418,8 +420,9 @@ if PROFILE == "full":
 #   constant, and on those the thesis' plain Gaussian NLL drives $\sigma$ to its floor and its
 #   mean gradients $(\mu - y)/\sigma^2$ swamp the shared weights: PEMP then does not learn
 #   wrist 3 (the `full` run's comparison above). The beta-NLL of Seitzer et al. (2022) with
-#   $\beta = 1$, which weights each target's NLL by its detached $\sigma^2$, fixes it; it is the
-#   one change to the thesis' recipe.
+#   $\beta = 1$, which weights each target's NLL by its detached $\sigma^2$, fixes it. With the
+#   optimiser's settings (Adam at 1e-3, cosine decay, for a CPU budget) it is one of the two
+#   changes to the thesis' recipe.
 #
 # ## Exercises
 #
