@@ -22,7 +22,7 @@ from lfdbook.jsonfile import read_versioned, write_versioned
 from lfdbook.paths import BUILD_DIR, RESULTS_DIR
 
 __all__ = ["ROBUSTNESS_FORMAT", "ROBUSTNESS_PATH", "ROBUSTNESS_VERSION", "SeedRun",
-           "load_robustness", "run_robustness", "seed_build_dir"]
+           "load_robustness", "render_markdown", "run_robustness", "seed_build_dir"]
 
 ROBUSTNESS_FORMAT = "lfdbook.robustness"
 ROBUSTNESS_VERSION = 1
@@ -137,3 +137,42 @@ def run_robustness(seeds=(0, 1, 2), *, names: list[str] | None = None, profile: 
         write_versioned(path, ROBUSTNESS_FORMAT, ROBUSTNESS_VERSION,
                         {"profile": prof.name, "runs": [asdict(r) for r in ordered]}, rows="runs")
     return ordered
+
+
+def render_markdown(runs: list[SeedRun]) -> str:
+    """The report's seed-robustness section: one row per notebook, one column per seed."""
+    if not runs:
+        return ""
+    seeds = sorted({r.seed for r in runs})
+    by_nb: dict[str, dict[int, SeedRun]] = {}
+    for r in runs:
+        by_nb.setdefault(r.notebook, {})[r.seed] = r
+    n_pass = sum(r.passed for r in runs)
+    commits = sorted({(r.commit or "?")[:7] for r in runs})
+    lines = [
+        "## Seed robustness of the `quick` runs", "",
+        f"Every notebook's `quick` profile executed with `SEED` = {', '.join(map(str, seeds))} "
+        f"(`make robustness`): {n_pass} of {len(runs)} runs passed every assert. A cell gives the "
+        "wall time on this 2-core machine (two notebooks at a time, one torch thread each) or the "
+        f"failing assert. Recorded at commit(s) {', '.join(commits)}.", "",
+        "| notebook | " + " | ".join(f"seed {s}" for s in seeds) + " |",
+        "|---|" + "---|" * len(seeds),
+    ]
+    failures = []
+    for name in sorted(by_nb):
+        cells = []
+        for s in seeds:
+            r = by_nb[name].get(s)
+            if r is None:
+                cells.append("not run")
+            elif r.passed:
+                cells.append(f"passed, {r.wall_time_s:.0f} s")
+            else:
+                failures.append(r)
+                cells.append(f"**failed** ({len(failures)})")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    lines.append("")
+    for i, r in enumerate(failures, 1):
+        lines.append(f"({i}) {r.notebook}, seed {r.seed}: `{(r.error or '')[:300]}`")
+        lines.append("")
+    return "\n".join(lines)
