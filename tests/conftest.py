@@ -12,6 +12,8 @@ import ipaddress
 import os
 import socket
 import sys
+import time
+from pathlib import Path
 
 import pytest
 
@@ -85,12 +87,42 @@ NOTEBOOK_TIMES: list[tuple[str, str, float, float]] = []
 
 _TIME_PROPERTY = "lfdbook_notebook_time"
 
-# Test files that share the build folder: the notebooks write build/executed/smoke and the rendered
-# book is staged from those copies, so under pytest-xdist they run on one worker, in this order.
-# The Ray tests join them, after them: their cluster is half a dozen processes, which beside a
-# notebook's own two worker processes would eat into that notebook's smoke budget.
-BOOK_FILES = ("test_notebooks.py", "test_rendered_book.py", "test_runner_ray.py")
+# Under pytest-xdist the notebooks go first, each its own unit of work, so both workers execute
+# them (two at a time, one torch thread each, as `make book` does).  The rendered book is staged
+# from their executed copies: its tests form one group that waits until every notebook test of
+# the run has finished (see :func:`wait_for_notebooks`).  The Ray tests join that group, after
+# it: their cluster is half a dozen processes, which beside a notebook's own worker processes
+# would eat into that notebook's smoke budget.
+NOTEBOOK_FILE = "test_notebooks.py"
+BOOK_FILES = ("test_rendered_book.py", "test_runner_ray.py")
 BOOK_GROUP = "book"
+#: Where each notebook test leaves a mark when it ends (passed or not), per test run.
+DONE_DIR = Path(__file__).resolve().parent.parent / "build" / "test-runs"
+
+
+def notebook_done(name: str) -> None:
+    """Mark notebook ``name``'s smoke test of this run as finished (under pytest-xdist)."""
+    run = os.environ.get("PYTEST_XDIST_TESTRUNUID")
+    if run:
+        folder = DONE_DIR / run
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / name).touch()
+
+
+def wait_for_notebooks(names, timeout_s: float = 1800.0) -> None:
+    """Under pytest-xdist, block until every notebook in ``names`` has been marked done by
+    :func:`notebook_done` in this run (the other worker may still be executing one)."""
+    run = os.environ.get("PYTEST_XDIST_TESTRUNUID")
+    if not run:
+        return  # one process: the notebook tests ran before, in collection order
+    folder, start = DONE_DIR / run, time.monotonic()
+    while True:
+        missing = [n for n in names if not (folder / n).exists()]
+        if not missing:
+            return
+        if time.monotonic() - start > timeout_s:
+            raise TimeoutError(f"notebook tests not finished after {timeout_s:.0f} s: {missing}")
+        time.sleep(2.0)
 
 
 def record_notebook_time(node, name: str, profile: str, wall: float, budget: float) -> None:
@@ -110,15 +142,25 @@ def pytest_collection_modifyitems(config, items):
     """Under pytest-xdist (``make test`` runs two workers), keep each test file on one worker.
 
     Every file becomes an ``xdist_group`` of its own, so module fixtures (trained models) are
-    built once, and the notebook, rendered-book and Ray files share one group, which goes
-    first: it is the longest and the rest of the suite fills the other worker beside it.
+    built once; each notebook is a group of its own, and the notebooks go first, then the
+    rendered-book and Ray group, then the rest of the suite.
     """
     if not os.environ.get("PYTEST_XDIST_WORKER"):
         return
-    for item in items:
+
+    def group(item) -> str:
+        name, callspec = item.path.name, getattr(item, "callspec", None)
+        if name == NOTEBOOK_FILE and callspec is not None and "source" in callspec.params:
+            return f"notebook-{callspec.id}"
+        return BOOK_GROUP if name in BOOK_FILES else name
+
+    def rank(item) -> int:
         name = item.path.name
-        item.add_marker(pytest.mark.xdist_group(BOOK_GROUP if name in BOOK_FILES else name))
-    items.sort(key=lambda item: item.path.name not in BOOK_FILES)  # stable: order kept within
+        return 0 if name == NOTEBOOK_FILE else 1 if name in BOOK_FILES else 2
+
+    for item in items:
+        item.add_marker(pytest.mark.xdist_group(group(item)))
+    items.sort(key=rank)  # stable: the order within each rank is kept
 
 
 def pytest_terminal_summary(terminalreporter):

@@ -12,7 +12,7 @@ import pytest
 from lfdbook.book import harness
 from lfdbook.profiles import get_profile
 
-from .conftest import record_notebook_time
+from .conftest import notebook_done, record_notebook_time
 
 SMOKE = get_profile("smoke")
 NOTEBOOKS = harness.discover_notebooks()
@@ -31,6 +31,8 @@ def test_notebook_runs_in_smoke_profile_within_budget(source, request):
         rec = harness.execute_notebook(source, SMOKE.name, force=not reuse)
     except harness.NotebookExecutionError as exc:
         failure = str(exc)
+    finally:
+        notebook_done(source.stem)  # the rendered book (on either worker) waits for this
     if failure:
         pytest.fail(failure, pytrace=False)
     if rec.executed:

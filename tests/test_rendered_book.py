@@ -20,7 +20,12 @@ SCREENSHOTS = harness.BUILD_DIR / "screenshots"
 
 
 @pytest.fixture(scope="session")
-def smoke_book() -> Path:
+def smoke_book(request) -> Path:
+    from .conftest import NOTEBOOK_FILE, wait_for_notebooks
+
+    # under pytest-xdist the other worker may still be executing the last notebooks of this run
+    wait_for_notebooks([item.callspec.params["source"].stem for item in request.session.items
+                        if item.path.name == NOTEBOOK_FILE and hasattr(item, "callspec")])
     index = harness.build_book("smoke")
     return index.parent
 

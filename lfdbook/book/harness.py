@@ -289,6 +289,19 @@ def _execute_job(job: tuple) -> ExecutionRecord:
     return rec
 
 
+def _last_wall_times(profile: str) -> dict[Path, float]:
+    """Each notebook's wall time under ``profile`` as ``results/robustness.json`` last recorded it
+    for the book's own seed (0 for a notebook it does not list), keyed by source path."""
+    from lfdbook.book.robustness import BOOK_SEED, load_robustness
+
+    try:
+        runs = load_robustness() if profile == "quick" else []
+    except ValueError:
+        runs = []
+    recorded = {r.notebook: r.wall_time_s for r in runs if r.seed == BOOK_SEED}
+    return {s: recorded.get(s.stem, 0.0) for s in discover_notebooks()}
+
+
 def execute_all(profile: str, *, build_dir: Path = BUILD_DIR, force: bool = False,
                 names: list[str] | None = None, jobs: int = 1,
                 keep_going: bool = False) -> list[ExecutionRecord]:
@@ -313,6 +326,8 @@ def execute_all(profile: str, *, build_dir: Path = BUILD_DIR, force: bool = Fals
     sources_ = [s for s in discover_notebooks() if not names or s.stem in names]
     if not sources_:
         return []
+    if jobs > 1:  # the longest first, by their last recorded quick run, so the two queues even out
+        sources_ = sorted(sources_, key=_last_wall_times(prof.name).get, reverse=True)
     work = [(s, prof.name, Path(build_dir), force, keep_going) for s in sources_]
     return run_jobs(_execute_job, work, processes=jobs, threads=1 if jobs > 1 else None,
                     desc=f"{prof.name} notebooks", progress=jobs > 1, engine="local")
