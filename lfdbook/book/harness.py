@@ -33,6 +33,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from lfdbook import headless, results, sources
+from lfdbook.book.robustness import (
+    BOOK_SEED,
+    ROBUSTNESS_PATH,
+    SeedRun,
+    load_robustness,
+    write_robustness,
+)
 from lfdbook.paths import BUILD_DIR, REPO_ROOT, RESULTS_DIR
 from lfdbook.profiles import DEFAULT_PROFILE, get_profile
 
@@ -292,8 +299,6 @@ def _execute_job(job: tuple) -> ExecutionRecord:
 def _last_wall_times(profile: str) -> dict[Path, float]:
     """Each notebook's wall time under ``profile`` as ``results/robustness.json`` last recorded it
     for the book's own seed (0 for a notebook it does not list), keyed by source path."""
-    from lfdbook.book.robustness import BOOK_SEED, load_robustness
-
     try:
         runs = load_robustness() if profile == "quick" else []
     except ValueError:
@@ -341,6 +346,90 @@ def failure_summary(records: list[ExecutionRecord]) -> str:
     lines = [f"{len(failed)} notebook(s) failed:"]
     lines += [f"  - {r.name}: {r.error}" for r in failed]
     return "\n".join(lines)
+
+
+# -- seed robustness (the record: lfdbook.book.robustness) ---------------------------------
+def seed_build_dir(seed: int, build_dir: Path = BUILD_DIR) -> Path:
+    """Where a seed's executed notebooks go: the book's own build folder for :data:`BOOK_SEED`."""
+    return Path(build_dir) if seed == BOOK_SEED else Path(build_dir) / "robustness" / f"seed-{seed}"
+
+
+def _wall_time(output: Path) -> float:
+    meta = json.loads(Path(output).read_text()).get("metadata", {}).get("lfdbook", {})
+    return float(meta.get("wall_time_s", 0.0))
+
+
+def _run_one(job: tuple) -> SeedRun:
+    """Execute one (notebook, seed) job (top-level, so that a worker process can run it)."""
+    from lfdbook.results import git_state
+
+    source, profile, seed, build_dir, force = job
+    source = Path(source)
+    digest = fingerprint(source, profile)
+    error = None
+    try:
+        rec = execute_notebook(source, profile, build_dir=seed_build_dir(seed, build_dir),
+                               seed=None if seed == BOOK_SEED else seed, force=force)
+        wall = rec.wall_s if rec.executed else _wall_time(rec.output)
+    except (NotebookExecutionError, NotebookCheckError) as exc:
+        error = str(exc).split("\n  executed copy")[0]
+        wall = 0.0
+    state = "passed" if error is None else "FAILED"
+    print(f"[lfdbook] seed {seed}  {state:6s} {wall:6.1f} s  {source.name}", flush=True)
+    return SeedRun(source.stem, int(seed), error is None, error, round(float(wall), 1), digest,
+                   git_state()[0])
+
+
+def run_robustness(seeds=(0, 1, 2), *, names: list[str] | None = None, profile: str = "quick",
+                   jobs: int = 2, build_dir: Path = BUILD_DIR, path: Path | None = ROBUSTNESS_PATH,
+                   force: bool = False) -> list[SeedRun]:
+    """Run every notebook (or those in ``names``) under each of ``seeds``; record it at ``path``.
+
+    Runs of notebooks and seeds not asked for this time are kept from the existing file, so a
+    partial re-run updates only its own rows.  The longest notebooks (by their last recorded
+    wall time) start first.  Nothing is raised for a failing notebook: its row says what failed.
+
+    Raises
+    ------
+    ValueError
+        When ``seeds`` is empty or holds a negative seed, or a name is not a notebook.
+    """
+    from lfdbook.profiles import get_profile
+    from lfdbook.runner import run_jobs
+    from lfdbook.seeding import check_seed
+    from lfdbook.validation import check_bool, check_positive_int
+
+    prof = get_profile(profile)
+    jobs = check_positive_int("jobs", jobs)
+    check_bool("force", force)
+    seeds = [check_seed(s) for s in seeds]
+    if not seeds:
+        raise ValueError("seeds must hold at least one seed")
+    sources = discover_notebooks()
+    if names:
+        unknown = sorted(set(names) - {s.stem for s in sources})
+        if unknown:
+            raise ValueError(f"names: no notebook called {', '.join(unknown)}")
+        sources = [s for s in sources if s.stem in names]
+    old = {(r.notebook, r.seed): r for r in (load_robustness(path) if path else [])}
+    work = [(s, prof.name, seed, Path(build_dir), force) for s in sources for seed in seeds]
+
+    def last_wall(job) -> float:
+        key = (job[0].stem, job[2])
+        if key in old:
+            return old[key].wall_time_s
+        book_copy = executed_dir(prof.name, build_dir) / f"{job[0].stem}.ipynb"
+        return _wall_time(book_copy) if book_copy.exists() else 0.0
+
+    work.sort(key=last_wall, reverse=True)
+    runs = run_jobs(_run_one, work, processes=jobs, threads=1 if jobs > 1 else None,
+                    desc=f"{prof.name} x seeds", progress=jobs > 1, engine="local")
+    merged = dict(old)
+    merged.update({(r.notebook, r.seed): r for r in runs})
+    ordered = sorted(merged.values(), key=lambda r: (r.notebook, r.seed))
+    if path is not None:
+        write_robustness(ordered, prof.name, path)
+    return ordered
 
 
 # -- the book -------------------------------------------------------------------------------
@@ -459,8 +548,6 @@ def main(argv: list[str] | None = None) -> int:
         return 1 if problems else 0
     try:
         if args.command == "robustness":
-            from lfdbook.book.robustness import run_robustness
-
             runs = run_robustness(args.seeds, names=args.names or None, profile=args.profile,
                                   jobs=args.jobs, build_dir=args.build_dir, force=args.force)
             failed = [r for r in runs if not r.passed]
