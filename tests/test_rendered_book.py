@@ -58,6 +58,11 @@ def test_pages_load_nothing_from_the_network(smoke_book):
     assert (smoke_book / "_static" / "mathjax" / "tex-chtml.js").exists()
 
 
+CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
+                 "--enable-unsafe-swiftshader", "--disable-background-networking",
+                 "--disable-component-update", "--no-first-run"]
+
+
 def _chromium() -> str | None:
     return os.environ.get("LFDBOOK_CHROMIUM") or shutil.which("chromium") or shutil.which(
         "chromium-browser")
@@ -81,10 +86,7 @@ def test_tour_page_and_its_3d_scene_render_in_chromium(smoke_book):
     SCREENSHOTS.mkdir(parents=True, exist_ok=True)
     url = (smoke_book / "executed" / "00_tour.html").as_uri()
     with playwright.sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=chromium, args=[
-            "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
-            "--enable-unsafe-swiftshader", "--disable-background-networking",
-            "--disable-component-update", "--no-first-run"])
+        browser = p.chromium.launch(executable_path=chromium, args=CHROMIUM_ARGS)
         page = browser.new_page(viewport={"width": 1280, "height": 900})
         page.goto(url)
         page.wait_for_load_state("load")
@@ -108,3 +110,69 @@ def test_tour_page_and_its_3d_scene_render_in_chromium(smoke_book):
     green = (g > 110) & (r < 120) & (b < 120) & (g - r > 50)  # the mesh marker
     assert orange.sum() > 30, f"fingertip not drawn ({orange.sum()} orange pixels)"
     assert green.sum() > 5, f"mesh marker not drawn ({green.sum()} green pixels)"
+
+
+def test_report_opens_with_the_claims_and_links_existing_sections(smoke_book):
+    from lfdbook.book.claims import CLAIMS, FIGURE_DIR
+
+    report = (smoke_book / "report.html").read_text()
+    assert report.index("Claims at a glance") < report.index("targets have a result so far")
+    assert re.search(r'<img[^>]+src="[^"]*(_images|' + FIGURE_DIR + r')/table_4_1[^"]*\.png"',
+                     report), "the report's figures are missing"
+    for claim in CLAIMS:
+        assert f'href="{claim.link}"' in report, claim.id
+        page = smoke_book / claim.link.split("#")[0]
+        assert page.exists(), (claim.id, page)
+        assert f'id="{claim.section[1]}"' in page.read_text(), (claim.id, claim.section)
+
+
+@pytest.mark.browser
+def test_report_claims_table_shows_its_status_column_at_1280_px(smoke_book):
+    """The claims table fits a 1280-px window: no horizontal scroll, the status column visible.
+
+    Screenshots: ``build/screenshots/report_claims.png`` (the window) and
+    ``build/screenshots/report_claims_table.png`` (the table).
+    """
+    chromium = _chromium()
+    if chromium is None:
+        if os.environ.get("LFDBOOK_REQUIRE_BROWSER") == "1":
+            pytest.fail("LFDBOOK_REQUIRE_BROWSER=1 but Chromium is not installed")
+        pytest.skip("Chromium not found (apt-get install chromium; .ci/run does this)")
+    playwright = pytest.importorskip("playwright.sync_api", reason="playwright not installed")
+
+    SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+    with playwright.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=chromium, args=CHROMIUM_ARGS)
+        page = browser.new_page(viewport={"width": 1280, "height": 900})
+        page.goto((smoke_book / "report.html").as_uri())
+        page.wait_for_load_state("load")
+        table = page.locator(".lfdbook-claims table").first
+        table.scroll_into_view_if_needed()
+        page.screenshot(path=str(SCREENSHOTS / "report_claims.png"))
+        page.evaluate("window.scrollTo(0, 0)")  # a full-page shot taken from the top
+        box = page.evaluate("""() => {
+            const r = document.querySelector('.lfdbook-claims table').getBoundingClientRect();
+            return {x: r.x + window.scrollX, y: r.y + window.scrollY, width: r.width,
+                    height: r.height};
+        }""")
+        page.screenshot(path=str(SCREENSHOTS / "report_claims_table.png"), full_page=True,
+                        clip=box)
+        m = table.evaluate("""t => {
+            const box = t.parentElement;  // the theme's scroll container (or the wrapper)
+            const head = [...t.querySelectorAll('thead th')];
+            const col = head.findIndex(th => th.textContent.trim().startsWith('holds'));
+            const cells = [...t.querySelectorAll('tbody tr')].map(r => r.children[col]);
+            const de = document.documentElement;
+            return {col, n: cells.length, status: head[col].textContent.trim(),
+                    right: Math.max(...[head[col], ...cells].map(
+                        c => c.getBoundingClientRect().right)),
+                    boxRight: box.getBoundingClientRect().right,
+                    boxScroll: box.scrollWidth, boxClient: box.clientWidth,
+                    pageScroll: de.scrollWidth, pageClient: de.clientWidth,
+                    window: window.innerWidth};
+        }""")
+        browser.close()
+    assert m["col"] >= 0 and m["n"] >= 10, m
+    assert m["boxScroll"] <= m["boxClient"] + 1, f"the claims table scrolls sideways: {m}"
+    assert m["pageScroll"] <= m["pageClient"] + 1, f"the page scrolls sideways: {m}"
+    assert m["right"] <= min(m["window"], m["boxRight"]) + 1, f"status column cut off: {m}"

@@ -351,7 +351,7 @@ def stage_book(profile: str, *, build_dir: Path = BUILD_DIR) -> Path:
     reproduction report, the API reference pages (``api/<layer>.md``, from each module's
     ``__all__``; see :mod:`lfdbook.book.api`) and the local MathJax copy.
     """
-    from lfdbook.book import api, report
+    from lfdbook.book import api, claims, report
 
     prof = get_profile(profile)
     stage = Path(build_dir) / "site" / prof.name
@@ -361,7 +361,9 @@ def stage_book(profile: str, *, build_dir: Path = BUILD_DIR) -> Path:
     for junk in (stage / "executed").glob("*.fingerprint"):
         junk.unlink()
     api.write_pages(stage / "api")
-    text = report.render_markdown(report.load_results(RESULTS_DIR))
+    found = report.load_results(RESULTS_DIR)
+    text = report.render_markdown(found)
+    claims.write_report_figures(found, stage / claims.FIGURE_DIR)  # report's figures (issue 26)
     page = stage / "report.md"
     if not page.exists() or page.read_text() != text:
         page.write_text(text)

@@ -9,6 +9,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from lfdbook.book import claims  # claims table + figures (issue 26)
 from lfdbook.book.targets import TARGETS, Target
 from lfdbook.paths import RESULTS_DIR
 from lfdbook.results import ExperimentResult, ResultRow
@@ -117,6 +118,9 @@ def render_markdown(results: dict[str, ExperimentResult], targets=TARGETS) -> st
         "book is built; a result file is written only by the notebook code that measured it",
         "(`full` profile unless the *profile* column says otherwise).",
         "",
+        claims.render_claims(results),  # claims at a glance (lfdbook.book.claims)
+        "## The numbers",
+        "",
         f"**{n_done} of {len(rows)} targets have a result so far.**",
         "",
         "*Status*: **matches** when |ours − thesis| ≤ max(25 % of the thesis value, a small",
@@ -133,6 +137,7 @@ def render_markdown(results: dict[str, ExperimentResult], targets=TARGETS) -> st
         source = group[0].target.source
         result = results.get(experiment)
         lines += [f"## {source} (`{experiment}`)", ""]
+        lines += claims.figure_line(experiment, results, targets)  # ours vs thesis figure
         if result is not None:
             lines += [
                 f"Profile `{result.profile}`, seeds {result.seeds}, wall time "
