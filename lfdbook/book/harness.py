@@ -466,8 +466,9 @@ def stage_book(profile: str, *, build_dir: Path = BUILD_DIR) -> Path:
         junk.unlink()
     api.write_pages(stage / "api")
     found = report.load_results(RESULTS_DIR)
-    text = report.render_markdown(found)
-    claims.write_report_figures(found, stage / claims.FIGURE_DIR)  # report's figures (issue 26)
+    text = report.render_markdown(found,
+                                  seed_runs=load_robustness(RESULTS_DIR / ROBUSTNESS_PATH.name))
+    claims.write_report_figures(found, stage / claims.FIGURE_DIR)  # the report's figures
     page = stage / "report.md"
     if not page.exists() or page.read_text() != text:
         page.write_text(text)

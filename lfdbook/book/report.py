@@ -9,7 +9,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from lfdbook.book import claims  # claims table + figures (issue 26)
+from lfdbook.book import claims, robustness
 from lfdbook.book.targets import TARGETS, Target
 from lfdbook.paths import RESULTS_DIR
 from lfdbook.results import ExperimentResult, ResultRow
@@ -78,6 +78,8 @@ def load_results(results_dir: str | Path) -> dict[str, ExperimentResult]:
     """Every ``results/*.json`` keyed by experiment; a malformed file raises with its name."""
     out = {}
     for path in sorted(Path(results_dir).glob("*.json")):
+        if path.name == robustness.ROBUSTNESS_PATH.name:
+            continue  # the seed-robustness record, not an experiment (see robustness_section)
         result = ExperimentResult.load(path)
         if result.experiment != path.stem:
             raise ValueError(f"{path}: experiment {result.experiment!r} does not match file name")
@@ -106,8 +108,10 @@ def _fmt(value: float | None, std: float | None = None) -> str:
     return text + (f" ± {std:.2g}" if std else "")
 
 
-def render_markdown(results: dict[str, ExperimentResult], targets=TARGETS) -> str:
-    """The report page (MyST Markdown)."""
+def render_markdown(results: dict[str, ExperimentResult], targets=TARGETS,
+                    seed_runs: list[robustness.SeedRun] | None = None) -> str:
+    """The report page (MyST Markdown); ``seed_runs`` (``results/robustness.json``) add the
+    seed-robustness table at its end."""
     rows = compare(results, targets)
     n_done = sum(r.status != NOT_YET for r in rows)
     lines = [
@@ -202,13 +206,16 @@ def render_markdown(results: dict[str, ExperimentResult], targets=TARGETS) -> st
             lines += [f"| {r.method} | {r.dataset} | `{r.metric}` | {_fmt(r.mean, r.std)} |"
                       for r in res.rows]
             lines.append("")
+    if seed_runs:
+        lines += ["", robustness.render_markdown(seed_runs)]
     return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     results_dir = Path(argv[0]) if argv else RESULTS_DIR
-    print(render_markdown(load_results(results_dir)))
+    runs = robustness.load_robustness(results_dir / robustness.ROBUSTNESS_PATH.name)
+    print(render_markdown(load_results(results_dir), seed_runs=runs))
     return 0
 
 

@@ -1,0 +1,80 @@
+"""Seed robustness: the runner's bookkeeping (on a stand-in for papermill) and the committed record
+``results/robustness.json``: every notebook's quick run passes for seeds 0, 1 and 2."""
+
+from pathlib import Path
+
+import pytest
+
+from lfdbook.book import harness, robustness
+from lfdbook.book.harness import run_robustness
+from lfdbook.book.robustness import SeedRun, load_robustness, render_markdown
+
+SEEDS = (0, 1, 2)
+
+
+@pytest.fixture
+def fake_execute(monkeypatch):
+    """papermill replaced: 01 fails under seed 2, everything else passes in 1.5 s."""
+    calls = []
+
+    def execute_notebook(source, profile, *, build_dir, seed=None, force=False):
+        calls.append((Path(source).stem, seed, Path(build_dir)))
+        if Path(source).stem == "01_movement_primitives" and seed == 2:
+            raise harness.NotebookExecutionError(
+                "notebook 01 (PROFILE=quick) failed in cell 7: AssertionError: 0.71\n"
+                "  executed copy with the traceback: x.ipynb")
+        return harness.ExecutionRecord(Path(source).stem, Path(build_dir) / "x.ipynb", 1.5, True)
+
+    monkeypatch.setattr(harness, "execute_notebook", execute_notebook)
+    return calls
+
+
+def test_runs_every_seed_records_failures_and_keeps_other_rows(tmp_path, fake_execute):
+    path = tmp_path / "robustness.json"
+    names = ["00_tour", "01_movement_primitives"]
+    runs = run_robustness(SEEDS, names=names, jobs=1, build_dir=tmp_path, path=path)
+    assert [(r.notebook, r.seed) for r in runs] == [(n, s) for n in names for s in SEEDS]
+    failed = [r for r in runs if not r.passed]
+    assert [(r.notebook, r.seed) for r in failed] == [("01_movement_primitives", 2)]
+    assert "AssertionError: 0.71" in failed[0].error and "executed copy" not in failed[0].error
+    # seed 0 is the book's own build folder and the notebook's own SEED; others their own
+    dirs = {(n, s): d for n, s, d in fake_execute}
+    assert dirs["00_tour", None] == tmp_path
+    assert dirs["00_tour", 1] == tmp_path / "robustness" / "seed-1"
+    assert load_robustness(path) == runs
+    # a partial re-run replaces only its own rows
+    again = run_robustness([1], names=["00_tour"], jobs=1, build_dir=tmp_path, path=path)
+    assert len(again) == len(runs) and load_robustness(path) == again
+    table = render_markdown(again)
+    assert "| 01_movement_primitives | passed, 2 s | passed, 2 s | **failed** (1) |" in table
+    assert "AssertionError: 0.71" in table
+
+
+def test_bad_arguments_are_refused(tmp_path, fake_execute):
+    with pytest.raises(ValueError, match="seeds"):
+        run_robustness([], path=None, build_dir=tmp_path)
+    with pytest.raises(ValueError, match="names"):
+        run_robustness([1], names=["no_such_notebook"], path=None, build_dir=tmp_path)
+    with pytest.raises(ValueError):
+        run_robustness([-1], path=None, build_dir=tmp_path)
+
+
+def test_every_notebook_passes_its_quick_run_for_seeds_0_1_2():
+    runs = load_robustness()
+    assert runs, "results/robustness.json is missing: run `make robustness`"
+    recorded = {(r.notebook, r.seed): r for r in runs}
+    notebooks = [s.stem for s in harness.discover_notebooks()]
+    missing = [(n, s) for n in notebooks for s in SEEDS if (n, s) not in recorded]
+    assert not missing, f"no quick run recorded for {missing}"
+    failed = [f"{r.notebook} seed {r.seed}: {r.error}" for r in runs if not r.passed]
+    assert not failed, "\n".join(failed)
+    assert all(r.commit for r in runs)
+
+
+def test_the_record_is_the_quick_profile():
+    from lfdbook.jsonfile import read_versioned
+
+    body = read_versioned(robustness.ROBUSTNESS_PATH, robustness.ROBUSTNESS_FORMAT,
+                          robustness.ROBUSTNESS_VERSION)
+    assert body["profile"] == "quick"
+    assert all(SeedRun(**r) for r in body["runs"])
