@@ -7,7 +7,7 @@ in use, and both are read by the same functions:
 
 * a name and a number, ``{"format": "lfdbook.nav.suite", "format_version": 1, ...}`` (the
   default: ``key="format"``, ``version_key="format_version"``);
-* one string, ``{"schema": "lfdbook.results/1", ...}`` (``key="schema"``, ``version_key=None``:
+* one string, ``{"schema": "lfdbook.results/2", ...}`` (``key="schema"``, ``version_key=None``:
   the version is written after a slash).
 
 :func:`write_versioned` / :func:`read_versioned` work on files, :func:`dumps_versioned` /

@@ -631,11 +631,13 @@ if PROFILE == "full":
                 "personal_duration", "through_ped"):
         metric = "through_ped_rate" if key == "through_ped" else key
         rows.append(ResultRow("SFM-demonstrator", "random_static_1000", metric,
-                              float(ref_scores[key].mean()), 0.0, 1))
+                              float(ref_scores[key].mean()), 0.0, int(np.size(ref_scores[key])),
+                              statistic="mean"))
         rows.append(ResultRow("straight-line", "random_static_1000", metric,
-                              float(ps["line"][key].mean()), 0.0, 1))
+                              float(ps["line"][key].mean()), 0.0, int(np.size(ps["line"][key])),
+                              statistic="mean"))
     rows.append(ResultRow("CNP", "random_static_1000", "claim", float(all(claims)), 0.0,
-                          len(claims)))
+                          len(claims), statistic="claim"))
     # the tests, one value per seed: CNP minus FFNN and CNP minus FFNN-Adam
     for label, results in (("CNP-vs-FFNN", per_seed), ("CNP-vs-FFNN-Adam", per_seed_adam)):
         per_metric = [{r["metric"]: r for r in res["tests"]} for res in results]

@@ -358,22 +358,28 @@ if PROFILE != "smoke":
 # %%
 if PROFILE == "full":
     from lfdbook.book.harness import RESULTS_DIR
-    from lfdbook.results import ExperimentResult
+    from lfdbook.results import ExperimentResult, ResultRow
+
+    def episode_row(method, dataset, key, mean, std, n):
+        """A mean (a rate for success and collision) ± the std over the episodes."""
+        spread = bool(np.isfinite(std))
+        return ResultRow(method, dataset, key, mean, std if spread else 0.0, n,
+                         statistic="rate" if key in ("success", "collision") else "mean",
+                         spread_kind="std_over_tests" if spread else "none")
 
     wall = time.perf_counter() - t_start
     rows_313 = []
     for name, rows in (("pipeline", pipe_rows), ("A*+EB", astar_rows)):
         for key, (mean, std, n) in px.summarise(rows).items():
-            rows_313.append({"method": name, "dataset": "crowd_50", "metric": key,
-                             "mean": mean, "std": std if np.isfinite(std) else 0.0, "n": n})
-    rows_313.append({"method": "pipeline vs A*+EB", "dataset": "crowd_50", "metric": "claim",
-                     "mean": float(claim_313), "std": 0.0, "n": len(seeds)})
+            rows_313.append(episode_row(name, "crowd_50", key, mean, std, n))
+    rows_313.append(ResultRow.single("pipeline vs A*+EB", "crowd_50", "claim", claim_313,
+                                     statistic="claim", n=len(seeds)))
     for key in labels:
         p = paired313[key]["t_pvalue"]
         if np.isfinite(p):  # nan when both methods never enter a zone
-            rows_313.append({"method": "pipeline vs A*+EB", "dataset": "crowd_50",
-                             "metric": f"paired_t_p_{key}", "mean": p, "std": 0.0,
-                             "n": paired313[key]["n"]})
+            rows_313.append(ResultRow.single("pipeline vs A*+EB", "crowd_50",
+                                             f"paired_t_p_{key}", p, statistic="p_value",
+                                             n=paired313[key]["n"]))
     ExperimentResult("figure_3_13", PROFILE, seeds, rows_313, wall,
                      "make reproduce (notebooks/03e_pipeline.py)").save(RESULTS_DIR)
     rows_315 = []
@@ -381,18 +387,14 @@ if PROFILE == "full":
         by_seed = {k: [fig315[s][name]["summary"][k] for s in seeds]
                    for k in ("collisions", "warned_collisions", "extrapolated",
                              "extrapolated_and_collided")}
-        for k, v in by_seed.items():
-            rows_315.append({"method": name, "dataset": "cluttered_50", "metric": k,
-                             "mean": float(np.mean(v)), "std": float(np.std(v)),
-                             "n": len(seeds)})
+        for k, v in by_seed.items():  # counts over the 50 tests, mean ± std over the seeds
+            rows_315.append(ResultRow.over_seeds(name, "cluttered_50", k, v))
         rows = [r for s in seeds for r in fig315[s][name]["rows"]]
         for key, (mean, std, n) in px.summarise(rows).items():
             if key != "collision" and np.isfinite(mean):
-                rows_315.append({"method": name, "dataset": "cluttered_50", "metric": key,
-                                 "mean": mean, "std": std if np.isfinite(std) else 0.0,
-                                 "n": n})
-    rows_315.append({"method": "failure prediction", "dataset": "cluttered_50",
-                     "metric": "claim", "mean": float(claim_315), "std": 0.0, "n": len(seeds)})
+                rows_315.append(episode_row(name, "cluttered_50", key, mean, std, n))
+    rows_315.append(ResultRow.single("failure prediction", "cluttered_50", "claim", claim_315,
+                                     statistic="claim", n=len(seeds)))
     ExperimentResult("figure_3_15", PROFILE, seeds, rows_315, wall,
                      "make reproduce (notebooks/03e_pipeline.py)").save(RESULTS_DIR)
     print("saved results/figure_3_13.json and results/figure_3_15.json")

@@ -379,7 +379,7 @@ if PROFILE != "smoke":
 # %%
 if PROFILE == "full":
     from lfdbook.book.harness import RESULTS_DIR
-    from lfdbook.results import ExperimentResult
+    from lfdbook.results import ExperimentResult, ResultRow
 
     wall_time = time.perf_counter() - t_start
     rows_out = []
@@ -387,21 +387,22 @@ if PROFILE == "full":
         for s in suites:
             row = summary[m][s]
             for key in cols + ("collision",):
-                if np.isfinite(row[key]):
-                    rows_out.append({"method": m, "dataset": sg.SUITES[s][:-5], "metric": key,
-                                     "mean": row[key], "std": row[f"{key}_std"],
-                                     "n": row["n"]})
+                if np.isfinite(row[key]):  # rates and means ± std over the pooled episodes
+                    rows_out.append(ResultRow(
+                        m, sg.SUITES[s][:-5], key, row[key], row[f"{key}_std"], row["n"],
+                        statistic="rate" if key == "success" or key.endswith("collision")
+                        else "mean", spread_kind="std_over_tests"))
     for m, ok in (("A*+EB", claim_astar), ("RND + reach", claim_reach)):
-        rows_out.append({"method": m, "dataset": "wall_suites", "metric": "claim",
-                         "mean": float(ok), "std": 0.0, "n": len(seeds)})
+        rows_out.append(ResultRow.single(m, "wall_suites", "claim", ok, statistic="claim",
+                                         n=len(seeds)))
     for (s, a, b), t in tests.items():
-        rows_out.append({"method": f"{a} vs {b}", "dataset": sg.SUITES[s][:-5],
-                         "metric": "mcnemar_p_collision", "mean": t["collision"].pvalue,
-                         "std": 0.0, "n": t["collision"].n})
-        rows_out.append({"method": f"{a} vs {b}", "dataset": sg.SUITES[s][:-5],
-                         "metric": "wilcoxon_p_static_clearance",
-                         "mean": t["static_clearance"].pvalue, "std": 0.0,
-                         "n": t["static_clearance"].n})
+        rows_out.append(ResultRow.single(f"{a} vs {b}", sg.SUITES[s][:-5],
+                                         "mcnemar_p_collision", t["collision"].pvalue,
+                                         statistic="p_value", n=t["collision"].n))
+        rows_out.append(ResultRow.single(f"{a} vs {b}", sg.SUITES[s][:-5],
+                                         "wilcoxon_p_static_clearance",
+                                         t["static_clearance"].pvalue, statistic="p_value",
+                                         n=t["static_clearance"].n))
     ExperimentResult("static_geometry", PROFILE, seeds, rows_out, wall_time,
                      "make reproduce (notebooks/03f_static_geometry.py)").save(RESULTS_DIR)
     print("saved results/static_geometry.json")

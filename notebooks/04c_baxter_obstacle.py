@@ -512,17 +512,19 @@ if PROFILE == "full":
                                ("left_share", g["per_seed_left"]),
                                ("button_distance", g["per_seed_button_distance"])):
             rows.append(ResultRow.over_seeds(method, space, metric, values))
-        rows.append(ResultRow(method, space, "worst_seed_collision_rate",
-                              max(g["per_seed_rate"]), 0.0, len(g["seeds"])))
-        rows.append(ResultRow(method, space, "worst_clearance", g["worst_clearance"], 0.0,
-                              g["n"]))
+        rows.append(ResultRow.single(method, space, "worst_seed_collision_rate",
+                                     max(g["per_seed_rate"]), statistic="max",
+                                     n=len(g["seeds"])))
+        rows.append(ResultRow.single(method, space, "worst_clearance", g["worst_clearance"],
+                                     statistic="min", n=g["n"]))
     for space, test in summary["tests"].items():
-        rows.append(ResultRow("CNMP vs CNEP", space, "mcnemar_p", test["mcnemar"]["p"], 0.0,
-                              test["mcnemar"]["n_pairs"]))
-    rows.append(ResultRow("CNEP", "obstacle_midpoint_starts", "experts_one_to_one_sides",
-                          float(all(one_to_one.values())), 0.0, len(one_to_one)))
-    rows.append(ResultRow("CNMP vs CNEP", "obstacle_midpoint_starts", "claim", float(claim),
-                          0.0, 1))
+        rows.append(ResultRow.single("CNMP vs CNEP", space, "mcnemar_p", test["mcnemar"]["p"],
+                                     statistic="p_value", n=test["mcnemar"]["n_pairs"]))
+    rows.append(ResultRow.single("CNEP", "obstacle_midpoint_starts", "experts_one_to_one_sides",
+                                 all(one_to_one.values()), statistic="claim",
+                                 n=len(one_to_one)))
+    rows.append(ResultRow.single("CNMP vs CNEP", "obstacle_midpoint_starts", "claim", claim,
+                                 statistic="claim"))
     wall = time.perf_counter() - notebook_start
     path = ExperimentResult("baxter_obstacle", PROFILE, list(cfg["seeds"]), rows, wall,
                             "make reproduce (notebooks/04c_baxter_obstacle.py, PROFILE=full)"

@@ -399,19 +399,19 @@ if PROFILE == "full":
                      command).save(out)
     thesis_size = [c for c in fig54["convergence"] if c["pemp_size"] == "thesis"]
     supported = all(c["fraction"] is not None and c["fraction"] <= 0.5 for c in thesis_size)
-    rows54 = [ResultRow("PEMP vs CNMP", "simple", "claim", float(supported), 0.0,
-                        len(thesis_size))]
+    rows54 = [ResultRow.single("PEMP vs CNMP", "simple", "claim", supported,
+                               statistic="claim", n=len(thesis_size))]
     for size in ("thesis", *px.SMALLER_SIZES):
         group = [c for c in fig54["convergence"] if c["pemp_size"] == size]
         label = "PEMP" if size == "thesis" else f"PEMP-{size}"
         fr = [c["fraction"] for c in group if c["fraction"] is not None]
         if group:
-            rows54.append(ResultRow(label, "simple", "seeds_reaching_cnmp_final",
-                                    len(fr) / len(group), 0.0, len(group)))
-        if fr:
-            rows54.append(ResultRow(label, "simple", "iterations_to_cnmp_final_fraction",
-                                    float(np.mean(fr)), float(np.std(fr, ddof=1)) if len(fr) > 1
-                                    else 0.0, len(fr)))
+            rows54.append(ResultRow.single(label, "simple", "seeds_reaching_cnmp_final",
+                                           len(fr) / len(group), statistic="rate",
+                                           n=len(group)))
+        if fr:  # one fraction per seed that reached it
+            rows54.append(ResultRow.over_seeds(label, "simple",
+                                               "iterations_to_cnmp_final_fraction", fr))
     ExperimentResult("figure_5_4", PROFILE, list(cfg["seeds"]), rows54, wall, command).save(out)
     # the curves themselves, for the report's figure (rounded: a plot needs no more digits)
     curves = out / "curves"

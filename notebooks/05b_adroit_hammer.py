@@ -501,19 +501,21 @@ if PROFILE == "full":
 
     out = Path(lfdbook.__file__).resolve().parent.parent / "results"
     rows = ax.table_rows(summaries)
-    rows.append(ResultRow("expert", adroit.ENV_ID, "heldout_success", expert_success, 0.0,
-                          n_check * len(adroit.STRIKES)))
+    rows.append(ResultRow.single("expert", adroit.ENV_ID, "heldout_success", expert_success,
+                                 statistic="rate", n=n_check * len(adroit.STRIKES)))
     for other in ("CNMP", "ProMP"):
-        rows.append(ResultRow(f"PEMP vs {other}", adroit.ENV_ID, "depth_welch_p",
-                              tests[other], 0.0, len(pooled("PEMP", "depth"))))
-    rows.append(ResultRow("PEMP", adroit.ENV_ID, "max_nail_depth",
-                          float(pooled("PEMP", "max_depth").mean()), 0.0,
-                          len(pooled("PEMP", "depth"))))
-    for text, value in claims.items():
-        rows.append(ResultRow("check", adroit.ENV_ID, text.replace(" ", "_"), value, 0.0,
-                              len(pooled("PEMP", "depth"))))
-    rows.append(ResultRow("PEMP vs CNMP vs ProMP", adroit.ENV_ID, "claim",
-                          float(all(claim_parts.values()))))
+        rows.append(ResultRow.single(f"PEMP vs {other}", adroit.ENV_ID, "depth_welch_p",
+                                     tests[other], statistic="p_value",
+                                     n=len(pooled("PEMP", "depth"))))
+    # the mean over the rollouts of every seed (the thesis reports one number)
+    rows.append(ResultRow.single("PEMP", adroit.ENV_ID, "max_nail_depth",
+                                 pooled("PEMP", "max_depth").mean(), statistic="mean",
+                                 n=len(pooled("PEMP", "depth"))))
+    for text, value in claims.items():  # rates and mean errors over the pooled rollouts
+        rows.append(ResultRow.single("check", adroit.ENV_ID, text.replace(" ", "_"), value,
+                                     statistic="mean", n=len(pooled("PEMP", "depth"))))
+    rows.append(ResultRow.single("PEMP vs CNMP vs ProMP", adroit.ENV_ID, "claim",
+                                 all(claim_parts.values()), statistic="claim"))
     command = "make reproduce (notebooks/05b_adroit_hammer.py, PROFILE=full)"
     ExperimentResult("adroit_hammer", PROFILE, list(cfg["seeds"]), rows,
                      time.perf_counter() - notebook_start, command).save(out)

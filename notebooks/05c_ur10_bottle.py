@@ -388,13 +388,14 @@ if PROFILE == "full":
                                          seed_test["per_seed"][kind]))
         rows.append(ResultRow.over_seeds(kind, ux.DATASET, "cap_turn_fraction",
                                          seed_fraction[kind]))
-    rows.append(ResultRow("PEMP vs CNMP", ux.DATASET, "wrist3_welch_p", seed_test["welch_p"],
-                          0.0, len(train_seeds)))
-    rows.append(ResultRow("PEMP vs CNMP", ux.DATASET, "wrist3_wilcoxon_p",
-                          seed_test["wilcoxon_p"], 0.0, len(data.test_idx)))
+    rows.append(ResultRow.single("PEMP vs CNMP", ux.DATASET, "wrist3_welch_p",
+                                 seed_test["welch_p"], statistic="p_value", n=len(train_seeds)))
+    rows.append(ResultRow.single("PEMP vs CNMP", ux.DATASET, "wrist3_wilcoxon_p",
+                                 seed_test["wilcoxon_p"], statistic="p_value",
+                                 n=len(data.test_idx)))
     claim = claim and seed_test["welch_p"] < 0.05
-    rows.append(ResultRow("PEMP vs CNMP", ux.DATASET, "claim", float(claim), 0.0,
-                          len(train_seeds)))
+    rows.append(ResultRow.single("PEMP vs CNMP", ux.DATASET, "claim", claim, statistic="claim",
+                                 n=len(train_seeds)))
     wall = time.perf_counter() - notebook_start
     path = ExperimentResult("ur10_bottle", PROFILE, train_seeds, rows, wall,
                             "make reproduce (notebooks/05c_ur10_bottle.py, PROFILE=full)").save(out)

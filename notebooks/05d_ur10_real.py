@@ -466,23 +466,26 @@ if PROFILE == "full":
                                              [e[key].mean() for e in per]))
     for other, t in tests.items():
         if t["welch_p"] is not None:  # None against the one-"seed" ProMP
-            rows.append(ResultRow(f"PEMP vs {other}", ur.DATASET, "wrist3_welch_p",
-                                  t["welch_p"], 0.0, len(train_seeds)))
-        rows.append(ResultRow(f"PEMP vs {other}", ur.DATASET, "wrist3_wilcoxon_p",
-                              t["wilcoxon_p"], 0.0, len(data.test_idx)))
+            rows.append(ResultRow.single(f"PEMP vs {other}", ur.DATASET, "wrist3_welch_p",
+                                         t["welch_p"], statistic="p_value",
+                                         n=len(train_seeds)))
+        rows.append(ResultRow.single(f"PEMP vs {other}", ur.DATASET, "wrist3_wilcoxon_p",
+                                     t["wilcoxon_p"], statistic="p_value",
+                                     n=len(data.test_idx)))
     for key, s in fk["summary"].items():
-        rows.append(ResultRow("MuJoCo UR10 FK", ur.DATASET, f"fk_{key}_mean", s["mean"], 0.0,
-                              s["n"]))
-        rows.append(ResultRow("MuJoCo UR10 FK", ur.DATASET, f"fk_{key}_max", s["max"], 0.0,
-                              s["n"]))
-    for src, frac in cap_fraction.items():
-        rows.append(ResultRow.over_seeds(f"replay {src}", ur.DATASET, "cap_turn_fraction",
+        rows.append(ResultRow.single("MuJoCo UR10 FK", ur.DATASET, f"fk_{key}_mean", s["mean"],
+                                     statistic="mean", n=s["n"]))
+        rows.append(ResultRow.single("MuJoCo UR10 FK", ur.DATASET, f"fk_{key}_max", s["max"],
+                                     statistic="max", n=s["n"]))
+    for src, frac in cap_fraction.items():  # one fraction per held-out recording
+        rows.append(ResultRow.over_tests(f"replay {src}", ur.DATASET, "cap_turn_fraction",
                                          frac.tolist()))
     for label, e in evidence.items():
-        rows.append(ResultRow(f"PEMP ({label}, {n_short} iterations)", ur.DATASET,
-                              "heldout_wrist3_mse", float(e.mean()), 0.0, 1))
-    rows.append(ResultRow("PEMP vs CNMP", ur.DATASET, "claim", float(claim), 0.0,
-                          len(train_seeds)))
+        rows.append(ResultRow.single(f"PEMP ({label}, {n_short} iterations)", ur.DATASET,
+                                     "heldout_wrist3_mse", e.mean(), statistic="mean",
+                                     n=int(e.size)))
+    rows.append(ResultRow.single("PEMP vs CNMP", ur.DATASET, "claim", claim, statistic="claim",
+                                 n=len(train_seeds)))
     command = "make reproduce (notebooks/05d_ur10_real.py, PROFILE=full)"
     path = ExperimentResult("ur10_real", PROFILE, train_seeds, rows,
                             time.perf_counter() - notebook_start, command).save(out)

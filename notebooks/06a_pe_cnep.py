@@ -482,16 +482,18 @@ for p in bp.PROTOCOLS:
             rows.append(ResultRow.over_seeds(m, dataset, metric, seed_means(metric, m, p)))
     if p in compared:
         a, b, res = tests_done[p]
-        rows.append(ResultRow(f"{a} vs {b}", dataset, "p_wilcoxon_vs_best_other", res["p"],
-                              0.0, res["n"]))
-        rows.append(ResultRow("PE-CNEP-both vs PE-CNEP", dataset, "p_wilcoxon",
-                              tests_done[(p, "both")]["p"], 0.0, tests_done[(p, "both")]["n"]))
+        rows.append(ResultRow.single(f"{a} vs {b}", dataset, "p_wilcoxon_vs_best_other",
+                                     res["p"], statistic="p_value", n=res["n"]))
+        rows.append(ResultRow.single("PE-CNEP-both vs PE-CNEP", dataset, "p_wilcoxon",
+                                     tests_done[(p, "both")]["p"], statistic="p_value",
+                                     n=tests_done[(p, "both")]["n"]))
 for m in bp.METHODS:
-    rows.append(ResultRow(m, "periodic_modes", "n_params", float(counts[m])))
+    rows.append(ResultRow.single(m, "periodic_modes", "n_params", counts[m], statistic="value"))
     rows.append(ResultRow.over_seeds(m, "periodic_modes", "training_wall_s", train_walls[m]))
 # the report reads the study's verdict from this row: 1 when the main test favours the
 # better PE-CNEP over the best other model
-rows.append(ResultRow(best_pe, "periodic_modes/random", "helped", float(helped)))
+rows.append(ResultRow.single(best_pe, "periodic_modes/random", "helped", helped,
+                             statistic="claim"))
 result = ExperimentResult("beyond_pe_cnep", PROFILE, seeds, rows,
                           time.perf_counter() - notebook_start,
                           "make reproduce (notebooks/06a_pe_cnep.py)")

@@ -735,10 +735,11 @@ if PROFILE == "full":
                                              "through_ped_rate", [t[field] for t in b["tests"]]))
         rows.append(ResultRow.over_seeds(f"CNEP-vs-CNP-{iters}-iterations", "random_static_1000",
                                          "through_ped_p", [t["pvalue"] for t in b["tests"]]))
-    rows.append(ResultRow("straight-line", "random_static_1000", "through_ped_rate",
-                          float(line_scores["through_ped"].mean()), 0.0, 1))
-    rows.append(ResultRow("straight-line", "random_static_1000", "closest_distance",
-                          float(line_scores["closest_distance"].mean()), 0.0, 1))
+    for key in ("through_ped", "closest_distance"):  # one deterministic plan per test
+        rows.append(ResultRow.single("straight-line", "random_static_1000",
+                                     "through_ped_rate" if key == "through_ped" else key,
+                                     line_scores[key].mean(), statistic="mean",
+                                     n=int(np.size(line_scores[key]))))
     for dataset, tests in (("random_static_1000", static_tests), ("bimodal_heldout",
                                                                  held_tests)):
         for metric in tests[0]:
@@ -756,11 +757,11 @@ if PROFILE == "full":
     for dataset, pooled in (("random_static_1000", pooled_static), ("bimodal_heldout",
                                                                    pooled_held)):
         for metric, (_, p) in pooled.items():
-            rows.append(ResultRow("CNEP-vs-CNP", dataset, f"{metric}_pooled_p", p, 0.0,
-                                  len(seeds)))
+            rows.append(ResultRow.single("CNEP-vs-CNP", dataset, f"{metric}_pooled_p", p,
+                                         statistic="p_value", n=len(seeds)))
     # the study's main test (McNemar on the through-pedestrian plans, every seed, p < 0.05)
-    rows.append(ResultRow("CNEP", "random_static_1000", "helped", float(cnep_helped), 0.0,
-                          len(seeds)))
+    rows.append(ResultRow.single("CNEP", "random_static_1000", "helped", cnep_helped,
+                                 statistic="claim", n=len(seeds)))
     for name, tests in (("CNP-shared-vs-CNP", control_tests), ("CNEP-vs-CNP-shared", shared_tests),
                         ("CNEP-4-vs-CNP-shared", k4_shared_tests)):
         if tests:
@@ -769,8 +770,8 @@ if PROFILE == "full":
             rows.append(ResultRow.over_seeds(name, "random_static_1000", "through_ped_p",
                                              [t["through_ped"]["pvalue"] for t in tests]))
     if k4_tests:  # the same test for the 4-expert CNEP
-        rows.append(ResultRow("CNEP-4", "random_static_1000", "helped", float(k4_helped),
-                              0.0, len(k4_tests)))
+        rows.append(ResultRow.single("CNEP-4", "random_static_1000", "helped", k4_helped,
+                                     statistic="claim", n=len(k4_tests)))
         rows.append(ResultRow.over_seeds("CNEP-4", "bimodal_heldout", "gate_side_routing",
                                          k4_routing))
     out = Path(lfdbook.__file__).resolve().parent.parent / "results"

@@ -496,34 +496,39 @@ if PROFILE == "full":
                 if np.isfinite(m).any():
                     result_rows.append(ResultRow.over_seeds(a, name, key, m[np.isfinite(m)]))
     for (g, key, a), t in tests.items():
-        result_rows.append(ResultRow(f"{a} vs CNP-position", g, f"wilcoxon_p_{key}",
-                                     t.pvalue, 0.0, t.n))
-        result_rows.append(ResultRow(f"{a} vs CNP-position", g, f"mean_diff_{key}",
-                                     t.mean_diff, 0.0, t.n))
-        result_rows.append(ResultRow(f"{a} vs CNP-position", g, f"wilcoxon_W_{key}",
-                                     t.statistic, 0.0, t.n))
-    for a in arms:
+        result_rows.append(ResultRow.single(f"{a} vs CNP-position", g, f"wilcoxon_p_{key}",
+                                            t.pvalue, statistic="p_value", n=t.n))
+        result_rows.append(ResultRow.single(f"{a} vs CNP-position", g, f"mean_diff_{key}",
+                                            t.mean_diff, statistic="mean", n=t.n))
+        result_rows.append(ResultRow.single(f"{a} vs CNP-position", g, f"wilcoxon_W_{key}",
+                                            t.statistic, statistic="test_statistic", n=t.n))
+    for a in arms:  # per held-out run (averaged over the seeds): mean ± std over the runs
         result_rows.append(ResultRow(a, "held_out_sfm", "one_step_rmse",
                                      float(rmse[a].mean()), float(rmse[a].std(ddof=1)),
-                                     len(runs)))
+                                     len(runs), statistic="mean",
+                                     spread_kind="std_over_tests"))
         result_rows += [ResultRow.over_seeds(a, "approach_probe", f"forward_speed_{case}",
                                              fwd[a, case]) for case in ("towards", "away")]
         result_rows.append(ResultRow.over_seeds(a, "approach_probe", "towards_away_gap",
                                                 gap[a]))
-        result_rows.append(ResultRow(a, "crossing_horizontal", "passes_behind",
-                                     float(behind[a].mean()), 0.0, len(behind[a])))
-    result_rows += [ResultRow(a, "crossings", "helped", float(helped[a]), 0.0, 1)
+        result_rows.append(ResultRow.single(a, "crossing_horizontal", "passes_behind",
+                                            behind[a].mean(), statistic="rate",
+                                            n=len(behind[a])))
+    result_rows += [ResultRow.single(a, "crossings", "helped", helped[a], statistic="claim")
                     for a in arms[1:]]
     for a in arms[1:]:
         t = rmse_tests[a]
-        result_rows.append(ResultRow(f"{a} vs CNP-position", "held_out_sfm",
-                                     "wilcoxon_p_one_step_rmse", t.pvalue, 0.0, t.n))
-        result_rows.append(ResultRow(f"{a} vs CNP-position", "held_out_sfm",
-                                     "wilcoxon_W_one_step_rmse", t.statistic, 0.0, t.n))
+        result_rows.append(ResultRow.single(f"{a} vs CNP-position", "held_out_sfm",
+                                            "wilcoxon_p_one_step_rmse", t.pvalue,
+                                            statistic="p_value", n=t.n))
+        result_rows.append(ResultRow.single(f"{a} vs CNP-position", "held_out_sfm",
+                                            "wilcoxon_W_one_step_rmse", t.statistic,
+                                            statistic="test_statistic", n=t.n))
     if towards.any() and away.any():
         result_rows += [ResultRow("SFM-demonstrator", "sim_rows", f"forward_speed_{case}",
                                   float(forward[sel].mean()), float(forward[sel].std(ddof=1)),
-                                  int(sel.sum()))
+                                  int(sel.sum()), statistic="mean",
+                                  spread_kind="std_over_samples")
                         for case, sel in (("towards", towards), ("away", away))]
     out = Path(lfdbook.__file__).resolve().parent.parent / "results"
     wall = time.perf_counter() - notebook_start

@@ -647,37 +647,46 @@ if PROFILE == "full":
                                                    .mean() for i in idx]
             for metric, v in values.items():
                 rows.append(ResultRow.over_seeds(method, f"modes_{n}", metric, v))
-    rows.append(ResultRow("rule 1", "all", "tau", TAU))
-    rows.append(ResultRow("rule 2", "all", "tol", TOL))
+    single = ResultRow.single
+    rows.append(single("rule 1", "all", "tau", TAU, statistic="parameter"))
+    rows.append(single("rule 2", "all", "tol", TOL, statistic="parameter"))
     for rule, label in (("share", "rule 1"), ("merge", "rule 2")):
         r = recovery[rule]
-        rows.append(ResultRow(label, "all", "exact_recovery_rate", r["hits"] / r["n"], n=r["n"]))
-        rows.append(ResultRow(label, "all", "binomial_p_vs_chance", r["p"], n=r["n"]))
-        rows.append(ResultRow(label, "all", "recovered_k_abs_error", r["mae"], n=r["n"]))
+        rows.append(single(label, "all", "exact_recovery_rate", r["hits"] / r["n"],
+                           statistic="rate", n=r["n"]))
+        rows.append(single(label, "all", "binomial_p_vs_chance", r["p"], statistic="p_value",
+                           n=r["n"]))
+        rows.append(single(label, "all", "recovered_k_abs_error", r["mae"], statistic="mean",
+                           n=r["n"]))
         if r["n_out"]:
-            rows.append(ResultRow(label, "untuned_sets", "exact_recovery_rate",
-                                  r["hits_out"] / r["n_out"], n=r["n_out"]))
-            rows.append(ResultRow(label, "untuned_sets", "binomial_p_vs_chance", r["p_out"],
-                                  n=r["n_out"]))
-    rows.append(ResultRow("always K8", "all", "recovered_k_abs_error", mae_all8, n=len(n_of)))
-    rows.append(ResultRow(f"always K{const['k']} (best constant)", "all", "exact_recovery_rate",
-                          const["hits"] / len(n_of), n=len(n_of)))
-    rows.append(ResultRow(f"always K{const['k']} (best constant)", "all",
-                          "recovered_k_abs_error", const["mae"], n=len(n_of)))
+            rows.append(single(label, "untuned_sets", "exact_recovery_rate",
+                               r["hits_out"] / r["n_out"], statistic="rate", n=r["n_out"]))
+            rows.append(single(label, "untuned_sets", "binomial_p_vs_chance", r["p_out"],
+                               statistic="p_value", n=r["n_out"]))
+    rows.append(single("always K8", "all", "recovered_k_abs_error", mae_all8, statistic="mean",
+                       n=len(n_of)))
+    rows.append(single(f"always K{const['k']} (best constant)", "all", "exact_recovery_rate",
+                       const["hits"] / len(n_of), statistic="rate", n=len(n_of)))
+    rows.append(single(f"always K{const['k']} (best constant)", "all",
+                       "recovered_k_abs_error", const["mae"], statistic="mean", n=len(n_of)))
     # the verdict of the report: rule 2 beats chance and costs no detectable accuracy
-    rows.append(ResultRow("rule 2 (win share, then merge)", "all", "helped", float(useful)))
+    rows.append(single("rule 2 (win share, then merge)", "all", "helped", useful,
+                       statistic="claim"))
     for key, method in (("usage_perplexity", "usage perplexity"),
                         ("win_perplexity", "win-share perplexity"),
                         ("share", "rule 1"), ("merge", "rule 2")):
         if np.isfinite(trend[key][0]) and np.isfinite(trend[key][1]):
-            rows.append(ResultRow(method, "all", "spearman_rho_vs_modes", trend[key][0],
-                                  n=len(n_of)))
-            rows.append(ResultRow(method, "all", "spearman_p", trend[key][1], n=len(n_of)))
+            rows.append(single(method, "all", "spearman_rho_vs_modes", trend[key][0],
+                               statistic="test_statistic", n=len(n_of)))
+            rows.append(single(method, "all", "spearman_p", trend[key][1], statistic="p_value",
+                               n=len(n_of)))
     for (a, b), c in comparisons.items():
-        rows.append(ResultRow(f"{a} vs {b}", "all", "wilcoxon_p", c["p"], n=c["n"]))
-        rows.append(ResultRow(f"{a} vs {b}", "all", "wilcoxon_p_tests", c["p_tests"],
-                              n=c["n_tests"]))
-        rows.append(ResultRow(f"{a} vs {b}", "all", "mad_ratio", c["ratio"], n=c["n"]))
+        rows.append(single(f"{a} vs {b}", "all", "wilcoxon_p", c["p"], statistic="p_value",
+                           n=c["n"]))
+        rows.append(single(f"{a} vs {b}", "all", "wilcoxon_p_tests", c["p_tests"],
+                           statistic="p_value", n=c["n_tests"]))
+        rows.append(single(f"{a} vs {b}", "all", "mad_ratio", c["ratio"], statistic="ratio",
+                           n=c["n"]))
     out = Path(lfdbook.__file__).resolve().parent.parent / "results"
     wall = time.perf_counter() - notebook_start
     path = ExperimentResult("beyond_expert_count", PROFILE, list(SEEDS), rows, wall,

@@ -217,20 +217,24 @@ assert not (helped and hurt)
 from lfdbook import paths
 from lfdbook.results import ExperimentResult, ResultRow
 
-rows = [ResultRow("search", "multimodal", f"best_{k}", float(v))
+single = ResultRow.single
+rows = [single("search", "multimodal", f"best_{k}", v, statistic="parameter")
         for k, v in zip(cx.SEARCH_SPACE, found, strict=True)]
-rows += [ResultRow("search", "multimodal", "validation_mad_best", history["best_value"]),
-         ResultRow("search", "multimodal", "validation_mad_author", author_value),
-         ResultRow("search", "multimodal", "n_trials", float(len(history["number"]))),
-         ResultRow("search", "multimodal", "search_wall_s", search_s)]
+rows += [single("search", "multimodal", "validation_mad_best", history["best_value"]),
+         single("search", "multimodal", "validation_mad_author", author_value),
+         single("search", "multimodal", "n_trials", len(history["number"]), statistic="count"),
+         single("search", "multimodal", "search_wall_s", search_s)]
 for key, method in (("author", "CNEP (author's coefficients)"),
                     ("found", "CNEP (searched coefficients)")):
     rows.append(ResultRow.over_seeds(method, "multimodal", "nearest_demo_mad", cmp["mad"][key]))
 for name, res in (("searched better than author", fb), ("author better than searched", ab)):
     if res["welch_p"] is not None:
-        rows.append(ResultRow(name, "multimodal", "p_welch", res["welch_p"], 0.0, len(seeds)))
-    rows.append(ResultRow(name, "multimodal", "p_wilcoxon", res["wilcoxon_p"], 0.0, 50))
-rows.append(ResultRow("CNEP (searched coefficients)", "multimodal", "helped", float(helped)))
+        rows.append(single(name, "multimodal", "p_welch", res["welch_p"], statistic="p_value",
+                           n=len(seeds)))
+    rows.append(single(name, "multimodal", "p_wilcoxon", res["wilcoxon_p"], statistic="p_value",
+                       n=50))
+rows.append(single("CNEP (searched coefficients)", "multimodal", "helped", helped,
+                   statistic="claim"))
 result = ExperimentResult("beyond_coefficient_search", PROFILE, seeds, rows,
                           time.perf_counter() - notebook_start,
                           "make reproduce (notebooks/06e_coefficient_search.py)")

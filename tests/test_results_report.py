@@ -12,7 +12,8 @@ from lfdbook.results import SCHEMA, ExperimentResult, ResultRow
 
 def _result(**kw):
     base = dict(experiment="table_4_1", profile="full", seeds=[0, 1, 2],
-                rows=[ResultRow("CNEP", "bimodal", "nearest_demo_mad", 0.014, 0.002, 3)],
+                rows=[ResultRow("CNEP", "bimodal", "nearest_demo_mad", 0.014, 0.002, 3,
+                                statistic="mean", spread_kind="std_over_seeds")],
                 wall_time_s=12.0, command="make reproduce")
     base.update(kw)
     return ExperimentResult(**base)
@@ -37,7 +38,7 @@ def test_round_trip(tmp_path):
     (dict(rows=[]), "at least one row"),
     (dict(experiment="table 4.1"), "identifier"),
     (dict(wall_time_s=float("nan")), "wall_time_s"),
-    (dict(rows=[ResultRow("a", "b", "c", 1.0)] * 2), "duplicate"),
+    (dict(rows=[ResultRow("a", "b", "c", 1.0, statistic="value")] * 2), "duplicate"),
 ])
 def test_invalid_results_are_rejected(kw, match):
     with pytest.raises(ValueError, match=match):
@@ -46,11 +47,59 @@ def test_invalid_results_are_rejected(kw, match):
 
 def test_rows_reject_nan_and_negative_std():
     with pytest.raises(ValueError, match="finite"):
-        ResultRow("CNEP", "bimodal", "mad", float("nan"))
+        ResultRow("CNEP", "bimodal", "mad", float("nan"), statistic="mean")
     with pytest.raises(ValueError, match="std"):
-        ResultRow("CNEP", "bimodal", "mad", 0.1, -1.0)
+        ResultRow("CNEP", "bimodal", "mad", 0.1, -1.0, statistic="mean",
+                  spread_kind="std_over_seeds")
     with pytest.raises(TypeError, match="method"):
-        ResultRow("", "bimodal", "mad", 0.1)
+        ResultRow("", "bimodal", "mad", 0.1, statistic="mean")
+    with pytest.raises(ValueError, match="test_std"):
+        ResultRow("CNEP", "bimodal", "mad", 0.1, statistic="mean", test_std=-0.1)
+
+
+def test_rows_say_what_statistic_and_spread_they_are():
+    with pytest.raises(TypeError, match="statistic"):
+        ResultRow("CNEP", "bimodal", "mad", 0.1)  # the missing keyword is the point
+    with pytest.raises(ValueError, match="statistic must be one of"):
+        ResultRow("CNEP", "bimodal", "mad", 0.1, statistic="average")
+    with pytest.raises(ValueError, match="spread_kind must say what std"):
+        ResultRow("CNEP", "bimodal", "mad", 0.1, 0.02, 3, statistic="mean")
+    with pytest.raises(ValueError, match="spread_kind must be one of"):
+        ResultRow("CNEP", "bimodal", "mad", 0.1, 0.02, 3, statistic="mean", spread_kind="std")
+    with pytest.raises(ValueError, match="'none' needs std == 0"):
+        ResultRow("CNEP", "bimodal", "mad", 0.1, 0.02, 3, statistic="median",
+                  spread_kind="none")
+    with pytest.raises(ValueError, match="lies in"):
+        ResultRow("A vs B", "bimodal", "p", 1.5, statistic="p_value")
+    with pytest.raises(ValueError, match="1.0 or 0.0"):
+        ResultRow("A", "bimodal", "claim", 0.7, statistic="claim")
+    with pytest.raises(ValueError, match="non-negative integer"):
+        ResultRow("A", "bimodal", "n_trials", 2.5, statistic="count")
+    row = ResultRow("CNEP", "bimodal", "mad", 0.1, statistic="median")
+    assert row.spread_kind == "none" and row.value == 0.1 and row.test_std is None
+    assert set(results.STATISTICS) >= {"mean", "median", "total", "count", "rate", "bound",
+                                       "p_value", "claim", "value"}
+
+
+def test_a_file_row_without_a_statistic_is_rejected_naming_file_and_row(tmp_path):
+    path = _result().save(tmp_path)
+    data = json.loads(path.read_text())
+    del data["rows"][0]["statistic"]
+    path.write_text(json.dumps(data))
+    with pytest.raises(ValueError, match=r"table_4_1.json: table_4_1: rows\[0\] "
+                                         r"\(CNEP/bimodal/nearest_demo_mad\) has no 'statistic'"):
+        ExperimentResult.load(path)
+    with pytest.raises(ValueError, match="table_4_1.json"):
+        report.load_results(tmp_path)
+
+
+def test_version_1_files_are_refused(tmp_path):
+    path = _result().save(tmp_path)
+    data = json.loads(path.read_text())
+    data["schema"] = "lfdbook.results/1"
+    path.write_text(json.dumps(data))
+    with pytest.raises(ValueError, match="version '1' is not supported"):
+        ExperimentResult.load(path)
 
 
 def test_corrupt_files_name_themselves(tmp_path):
@@ -61,8 +110,8 @@ def test_corrupt_files_name_themselves(tmp_path):
     bad.write_text(json.dumps({"experiment": "table_4_1"}))
     with pytest.raises(ValueError, match="table_4_1.json: not a lfdbook.results file"):
         report.load_results(tmp_path)
-    bad.write_text(json.dumps({"schema": "lfdbook.results/2", "experiment": "table_4_1"}))
-    with pytest.raises(ValueError, match="version '2' is not supported"):
+    bad.write_text(json.dumps({"schema": "lfdbook.results/3", "experiment": "table_4_1"}))
+    with pytest.raises(ValueError, match="version '3' is not supported"):
         report.load_results(tmp_path)
     bad.write_text(json.dumps({"schema": SCHEMA, "experiment": "table_4_1"}))
     with pytest.raises(ValueError, match="fields missing"):
@@ -79,13 +128,36 @@ def test_file_name_must_match_experiment(tmp_path):
 def test_status_rules():
     t = Target("x", "T", "m", "d", "k", 0.100)
     assert report.status_of(t, None) == report.NOT_YET
-    assert report.status_of(t, ResultRow("m", "d", "k", 0.124)) == report.MATCHES
-    assert report.status_of(t, ResultRow("m", "d", "k", 0.126)) == report.DIFFERS
+    def row(metric, value, statistic="mean"):
+        return ResultRow("m", "d", metric, value, statistic=statistic)
+
+    assert report.status_of(t, row("k", 0.124)) == report.MATCHES
+    assert report.status_of(t, row("k", 0.126)) == report.DIFFERS
+    assert report.status_of(t, row("k", 0.1, "median")) == report.NOT_COMPARABLE
     small = Target("x", "T", "m", "d", "k", 0.004)  # near zero: the absolute tolerance applies
-    assert report.status_of(small, ResultRow("m", "d", "k", 0.008)) == report.MATCHES
+    assert report.status_of(small, row("k", 0.008)) == report.MATCHES
     claim = Target("x", "T", "m", "d", "claim", "A beats B")
-    assert report.status_of(claim, ResultRow("m", "d", "claim", 1.0)) == report.CLAIM_HOLDS
-    assert report.status_of(claim, ResultRow("m", "d", "claim", 0.0)) == report.CLAIM_FAILS
+    assert report.status_of(claim, row("claim", 1.0, "claim")) == report.CLAIM_HOLDS
+    assert report.status_of(claim, row("claim", 0.0, "claim")) == report.CLAIM_FAILS
+
+
+def test_table_3_2_compares_totals_with_the_thesis_totals():
+    by_key = {(t.experiment, *t.key): t for t in TARGETS}
+    t = by_key[("table_3_2", "CNP-D1500", "cluttered_50", "pzic")]
+    assert t.statistic == "total" and t.thesis == 0
+    # a per-test mean of 0.04 intrusions is not the thesis' total of 0 ...
+    mean = ResultRow("CNP-D1500", "cluttered_50", "pzic", 0.04, 0.2, 50, statistic="mean",
+                     spread_kind="std_over_tests")
+    assert report.status_of(t, mean) == report.NOT_COMPARABLE
+    # ... the total over the 50 tests (2) is compared, and differs
+    total = ResultRow("CNP-D1500", "cluttered_50", "pzic", 2.0, 0.0, 50, statistic="total")
+    assert report.status_of(t, total) == report.DIFFERS
+    committed = report.compare(report.load_results(RESULTS_DIR))
+    for r in committed:
+        if r.target.experiment == "table_3_2" and r.ours is not None:
+            assert r.status != report.NOT_COMPARABLE, r
+            if r.target.metric != "ade":
+                assert r.ours.statistic == "total" and r.ours.mean == int(r.ours.mean)
 
 
 def test_empty_results_list_every_target_as_not_yet_reproduced():
@@ -99,10 +171,34 @@ def test_empty_results_list_every_target_as_not_yet_reproduced():
 
 def test_a_result_fills_its_row():
     page = report.render_markdown({"table_4_1": _result()})
-    row = next(line for line in page.splitlines() if line.startswith("| CNEP | bimodal |"))
-    assert "0.013 ± 0.013" in row and "0.014 ± 0.002 (n=3)" in row
+    row = next(line for line in page.splitlines() if line.startswith("| CNEP | bimodal ·"))
+    assert "0.013 ± 0.013" in row and "0.014 ± 0.002" in row
     assert "+0.001" in row and report.MATCHES in row
+    section = page.split("## Table 4.1")[1].split("## ")[0]
+    head = next(line for line in section.splitlines() if line.startswith("| method | dataset"))
+    assert "thesis ± over tests" in head and "ours ± std over 3 seeds" in head
+    assert "ours ± over tests" in head and "not in this results file yet" in section
     assert "Profile `full`, seeds [0, 1, 2]" in page
+
+
+def test_the_spread_over_tests_sits_beside_the_thesis_one():
+    rows = [ResultRow.over_seeds("CNEP", "bimodal", "nearest_demo_mad", [0.012, 0.016],
+                                 test_std=0.011)]
+    page = report.render_markdown({"table_4_1": _result(rows=rows)})
+    row = next(line for line in page.splitlines() if line.startswith("| CNEP | bimodal"))
+    section = page.split("## Table 4.1")[1].split("## ")[0]
+    assert "| 0.014 ± 0.011 |" in row and "not in this results file yet" not in section
+
+
+def test_cells_name_statistics_that_are_not_means():
+    assert report.format_row(ResultRow("a", "b", "c", 8.3, 4.1, 60, statistic="median",
+                                       spread_kind="iqr")) == "median 8.3 (IQR 4.1, n=60)"
+    assert report.format_row(ResultRow("a", "b", "c", 17.0, 0.0, 50, statistic="total")) \
+        == "total 17 over 50 tests"
+    assert report.format_row(ResultRow("a", "b", "c", 0.003, 0.0, 50,
+                                       statistic="p_value")) == "p = 0.003 (n=50)"
+    assert report.format_row(ResultRow.over_seeds("a", "b", "c", [1.0, 3.0])) \
+        == "2 ± 1.4 (std over 2 seeds)"
 
 
 def test_targets_carry_the_thesis_numbers():
@@ -123,13 +219,14 @@ def test_committed_results_are_valid():
 
 
 def test_rows_without_a_thesis_number_are_listed_under_their_experiment():
-    rows = [ResultRow("PEMP", "simple", "whole_trajectory_error", 0.02, 0.001, 3),
-            ResultRow("PEMP", "simple", "unobserved_mse", 0.021, 0.001, 3)]
+    seeds = dict(statistic="mean", spread_kind="std_over_seeds")
+    rows = [ResultRow("PEMP", "simple", "whole_trajectory_error", 0.02, 0.001, 3, **seeds),
+            ResultRow("PEMP", "simple", "unobserved_mse", 0.021, 0.001, 3, **seeds)]
     page = report.render_markdown({"table_5_1": ExperimentResult(
         "table_5_1", "full", [0, 1, 2], rows, 10.0, "make reproduce")})
     section = page.split("## Table 5.1")[1].split("## ")[0]
     assert "Further rows of this experiment" in section
-    assert "| PEMP | simple | `unobserved_mse` | 0.021 ± 0.001 (n=3) |" in section
+    assert "| PEMP | simple · `unobserved_mse` | 0.021 ± 0.001 (std over 3 seeds) |" in section
     assert "Further rows" not in page.split("## Table 5.1")[0]
 
 
@@ -138,6 +235,7 @@ def test_a_row_over_seeds_has_their_mean_sample_std_and_count():
 
     row = ResultRow.over_seeds("CNEP", "bimodal", "nearest_demo_mad", [0.02, 0.06])
     assert (row.mean, row.n) == (pytest.approx(0.04), 2)
+    assert (row.statistic, row.spread_kind) == ("mean", "std_over_seeds")
     assert row.std == pytest.approx(0.02 * 2**0.5)
     assert ResultRow.over_seeds("ProMP", "bimodal", "nearest_demo_mad", [0.3]).std == 0.0
     with pytest.raises(ValueError, match="no values"):
@@ -146,15 +244,18 @@ def test_a_row_over_seeds_has_their_mean_sample_std_and_count():
 
 def test_beyond_studies_get_their_own_section_with_the_verdict_from_their_rows():
     def study(name, helped):
-        rows = [ResultRow("PE-CNEP", "periodic_bimodal", "heldout_mse", 0.01, 0.002, 3),
-                ResultRow("PE-CNEP", "periodic_bimodal", "helped", float(helped), 0.0, 1)]
+        rows = [ResultRow("PE-CNEP", "periodic_bimodal", "heldout_mse", 0.01, 0.002, 3,
+                          statistic="mean", spread_kind="std_over_seeds"),
+                ResultRow("PE-CNEP", "periodic_bimodal", "helped", float(helped), 0.0, 1,
+                          statistic="claim")]
         return ExperimentResult(name, "full", [0, 1, 2], rows, 5.0, "make reproduce")
 
     page = report.render_markdown({"beyond_pe_cnep": study("beyond_pe_cnep", True),
                                    "beyond_expert_count": study("beyond_expert_count", False)})
     beyond = page.split("## Beyond the thesis")[1]
     pe = beyond.split("### PE-CNEP")[1].split("###")[0]
-    assert "Verdict: PE-CNEP **helped**." in pe and "`heldout_mse` | 0.01 ± 0.002 (n=3)" in pe
+    assert "Verdict: PE-CNEP **helped**." in pe
+    assert "`heldout_mse` | 0.01 ± 0.002 (std over 3 seeds)" in pe
     assert "`helped`" not in pe  # the verdict row is read, not listed
     assert "Verdict: PE-CNEP **did not help**." in beyond.split("### How many experts?")[1]
     assert "Further results (no thesis target)" not in page

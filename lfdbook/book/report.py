@@ -13,11 +13,21 @@ from lfdbook.book.targets import TARGETS, Target
 from lfdbook.paths import RESULTS_DIR
 from lfdbook.results import ExperimentResult, ResultRow
 
-NOT_YET = "not yet reproduced"
+NOT_YET = "no result yet"
 MATCHES = "matches"
 DIFFERS = "differs"
-CLAIM_HOLDS = "claim holds"
-CLAIM_FAILS = "claim not reproduced"
+CLAIM_HOLDS = "holds"
+CLAIM_FAILS = "not reproduced"
+NOT_COMPARABLE = "not comparable"
+
+#: How a cell names a statistic that is not a mean (``value``: the plain number).
+STATISTIC_LABELS = {"mean": "", "value": "", "median": "median ", "total": "total ",
+                    "count": "count ", "rate": "rate ", "max": "max ", "min": "min ",
+                    "bound": "≤ ", "ratio": "ratio ", "p_value": "p = ",
+                    "test_statistic": "stat. ", "parameter": "set to ", "claim": ""}
+#: What the ``n`` of a row counts, by its ``spread_kind``.
+SPREAD_UNITS = {"std_over_seeds": "seeds", "std_over_tests": "tests",
+                "std_over_samples": "samples"}
 
 
 # Chapter 6 studies (no thesis target): experiment -> (title, notebook, the question asked).
@@ -57,15 +67,19 @@ class ReportRow:
 
     @property
     def difference(self) -> float | None:
-        if self.ours is None or self.target.is_claim:
+        if self.ours is None or self.target.is_claim or self.status == NOT_COMPARABLE:
             return None
         return self.ours.mean - float(self.target.thesis)
 
 
 def status_of(target: Target, ours: ResultRow | None) -> str:
-    """Compare one result row with its target (see :class:`lfdbook.book.targets.Target`)."""
+    """Compare one result row with its target (see :class:`lfdbook.book.targets.Target`):
+    only a row whose ``statistic`` is the target's :attr:`~Target.expected_statistic` is
+    compared (a per-test mean is not a total over the tests)."""
     if ours is None:
         return NOT_YET
+    if ours.statistic != target.expected_statistic:
+        return NOT_COMPARABLE
     if target.is_claim:
         return CLAIM_HOLDS if ours.mean >= 0.5 else CLAIM_FAILS
     thesis = float(target.thesis)
@@ -105,6 +119,115 @@ def _fmt(value: float | None, std: float | None = None) -> str:
     return text + (f" ± {std:.2g}" if std else "")
 
 
+def spread_label(row: ResultRow) -> str:
+    """What a row's ± is, in words: "std over 3 seeds", "IQR over 60", "" for none (or one)."""
+    kind = row.spread_kind
+    if kind == "none" or row.n == 1:
+        return ""
+    if kind == "iqr":
+        return f"IQR over {row.n}"
+    if kind == "ci95_halfwidth":
+        return "95 % CI"
+    return f"std over {row.n} {SPREAD_UNITS[kind]}"
+
+
+def format_row(row: ResultRow, head: str = "") -> str:
+    """One row's number as a cell: its statistic when not a mean (``median 8.3``, ``total 17``,
+    ``p = 0.003``), ``± std`` and what the ± is, unless the column head ``head`` says it
+    already (a head without the count, "std over seeds", leaves the cell its ``n``)."""
+    if row.statistic == "claim":
+        return "yes" if row.mean >= 0.5 else "no"
+    text = STATISTIC_LABELS[row.statistic] + _fmt(row.mean)
+    if row.spread_kind == "iqr":
+        return text + f" (IQR {row.std:.2g}, n={row.n})"
+    if row.std:
+        text += f" ± {row.std:.2g}"
+    label = spread_label(row)
+    if label and label == head:
+        return text
+    if label and head != _generic(row):
+        return text + f" ({label})"
+    if row.statistic == "total":
+        return text + f" over {row.n} tests"
+    if row.n == 1:
+        return text + (" (one run)" if head else "")
+    return text + f" (n={row.n})"
+
+
+def _generic(row: ResultRow) -> str:
+    """A row's spread without its count: "std over seeds"."""
+    unit = SPREAD_UNITS.get(row.spread_kind)
+    return f"std over {unit}" if unit else ""
+
+
+def _thesis_cell(t: Target) -> str:
+    if t.is_claim:
+        return t.thesis
+    label = "" if t.statistic == "mean" else STATISTIC_LABELS[t.statistic]
+    return label + _fmt(float(t.thesis), t.thesis_std)
+
+
+def _uniform(labels) -> str | None:
+    labels = set(labels)
+    return labels.pop() if len(labels) == 1 else None
+
+
+def _target_table(group: list[ReportRow]) -> list[str]:
+    """The table of one thesis table or figure: both ± columns say what their spread is."""
+    numeric = [r for r in group if not r.target.is_claim]
+    thesis_over = _uniform(r.target.thesis_spread for r in numeric)
+    if not numeric:
+        thesis_head = "thesis"
+    elif thesis_over == "tests":
+        thesis_head = "thesis ± over tests"
+    else:
+        thesis_head = "thesis (± as printed)" if any(
+            r.target.thesis_std for r in numeric) else "thesis"
+    ours_rows = [r.ours for r in numeric if r.ours is not None]
+    spread_rows = [o for o in ours_rows if spread_label(o)]
+    ours_over = (_uniform(spread_label(o) for o in spread_rows)
+                 or _uniform(_generic(o) for o in spread_rows) or "") if spread_rows else ""
+    ours_head = f"ours ± {ours_over}" if ours_over else "ours"
+    with_tests = thesis_over == "tests" or any(o.test_std is not None for o in ours_rows)
+    head = ["method", "dataset · metric", thesis_head, ours_head]
+    if with_tests:
+        head.append("ours ± over tests")
+    head += ["Δ", "status"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    missing_tests = False
+    for r in group:
+        t = r.target
+        ours = "–" if r.ours is None else format_row(r.ours, ours_over)
+        cells = [t.method, f"{t.dataset} · `{t.metric}`", _thesis_cell(t), ours]
+        if with_tests:
+            if r.ours is None or r.ours.test_std is None:
+                cells.append("–")
+                missing_tests |= r.ours is not None and not t.is_claim
+            else:
+                cells.append(f"{_fmt(r.ours.mean)} ± {r.ours.test_std:.2g}")
+        cells += ["–" if r.difference is None else f"{r.difference:+.3g}", r.status]
+        lines.append("| " + " | ".join(cells) + " |")
+    lines.append("")
+    if missing_tests:
+        lines += ["Our spread over the test queries (the thesis' ±) is not in this results "
+                  "file yet: its next `full` run writes it.", ""]
+    for t in {r.target.key: r.target for r in group
+              if r.target.ours_statistic not in (None, r.target.statistic)}.values():
+        lines += [f"{t.method} `{t.metric}`: the thesis' {t.statistic} of its one run beside our "
+                  f"{t.ours_statistic} of that {t.statistic} over the seeds' runs.", ""]
+    if any(r.status == NOT_COMPARABLE for r in group):
+        lines += ["*not comparable*: our row is another statistic than the thesis' number "
+                  "(e.g. a per-test mean beside a total over the tests).", ""]
+    return lines
+
+
+def _rows_table(rows) -> list[str]:
+    """Rows without a thesis number: each cell says its statistic and spread."""
+    lines = ["| method | dataset · metric | ours |", "|---|---|---|"]
+    lines += [f"| {r.method} | {r.dataset} · `{r.metric}` | {format_row(r)} |" for r in rows]
+    return lines
+
+
 def render_markdown(results: dict[str, ExperimentResult], targets=TARGETS) -> str:
     """The report page (MyST Markdown)."""
     rows = compare(results, targets)
@@ -125,6 +248,13 @@ def render_markdown(results: dict[str, ExperimentResult], targets=TARGETS) -> st
         "the thesis' metrics are not always what their labels say (each chapter explains), and",
         "the chapter notebooks compare the *pattern* across methods as well.",
         "",
+        "*Reading the ±*: each column head says what its ± is. The thesis' ± in Tables 4.1-4.3",
+        "and 5.1 is the standard deviation over the test queries; ours is usually the standard",
+        "deviation over training seeds, and *ours ± over tests* sets our spread over the test",
+        "queries beside the thesis'. A number that is not a mean names its statistic (`median`,",
+        "`total`, `rate`, `p =` ...); a row is compared only with a thesis number of the same",
+        "statistic, else it is marked **not comparable**.",
+        "",
     ]
     by_exp: dict[str, list[ReportRow]] = {}
     for row in rows:
@@ -139,28 +269,13 @@ def render_markdown(results: dict[str, ExperimentResult], targets=TARGETS) -> st
                 f"{result.wall_time_s:.0f} s, produced by `{result.command}` on "
                 f"{result.created}.", "",
             ]
-        lines += [
-            "| method | dataset | metric | thesis | ours | difference | status |",
-            "|---|---|---|---|---|---|---|",
-        ]
-        for r in group:
-            t = r.target
-            thesis = t.thesis if t.is_claim else _fmt(float(t.thesis), t.thesis_std)
-            ours = "–" if r.ours is None else (
-                ("yes" if r.ours.mean >= 0.5 else "no") if t.is_claim
-                else _fmt(r.ours.mean, r.ours.std) + f" (n={r.ours.n})")
-            diff = "–" if r.difference is None else f"{r.difference:+.3g}"
-            lines.append(f"| {t.method} | {t.dataset} | `{t.metric}` | {thesis} | {ours} | "
-                         f"{diff} | {r.status} |")
-        lines.append("")
+        lines += _target_table(group)
         if result is not None:
             targeted = {r.target.key for r in group}
             others = [r for r in result.rows if (r.method, r.dataset, r.metric) not in targeted]
             if others:
-                lines += ["Further rows of this experiment (no thesis number):", "",
-                          "| method | dataset | metric | ours |", "|---|---|---|---|"]
-                lines += [f"| {r.method} | {r.dataset} | `{r.metric}` | "
-                          f"{_fmt(r.mean, r.std)} (n={r.n}) |" for r in others]
+                lines += ["Further rows of this experiment (no thesis number):", ""]
+                lines += _rows_table(others)
                 lines.append("")
     beyond = [name for name in BEYOND if name in results]
     if beyond:
@@ -182,20 +297,15 @@ def render_markdown(results: dict[str, ExperimentResult], targets=TARGETS) -> st
                 f"Profile `{res.profile}`, seeds {res.seeds}, wall time {res.wall_time_s:.0f} s "
                 f"(trainings loaded from the cache are not counted), produced by "
                 f"`{res.command}` on {res.created}.", "",
-                "| method | dataset | metric | ours |", "|---|---|---|---|",
             ]
-            lines += [f"| {r.method} | {r.dataset} | `{r.metric}` | {_fmt(r.mean, r.std)} "
-                      f"(n={r.n}) |" for r in res.rows if r.metric != "helped"]
+            lines += _rows_table([r for r in res.rows if r.metric != "helped"])
             lines.append("")
     extra = sorted(set(results) - {t.experiment for t in targets} - set(BEYOND))
     if extra:
         lines += ["## Further results (no thesis target)", ""]
         for name in extra:
-            res = results[name]
-            lines += [f"### `{name}`", "", "| method | dataset | metric | ours |",
-                      "|---|---|---|---|"]
-            lines += [f"| {r.method} | {r.dataset} | `{r.metric}` | {_fmt(r.mean, r.std)} |"
-                      for r in res.rows]
+            lines += [f"### `{name}`", ""]
+            lines += _rows_table(results[name].rows)
             lines.append("")
     return "\n".join(lines)
 

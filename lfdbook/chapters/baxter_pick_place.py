@@ -1639,10 +1639,12 @@ def result_rows(single: dict, switch_runs: list, close_err, one_to_one, seeds, *
     Returns
     -------
     list of lfdbook.results.ResultRow
-        Switching success per seed, latency (upper bound ``(latency + 1) * dt``; no row when
-        no change was followed), share of followed changes, success per scenario and seed,
-        closing errors (CNEP, when a run closed, and the blind baseline), the expert maps and
-        the claim.
+        Switching success (mean ± std over seeds), latency (statistic ``bound``: the upper
+        bound ``(mean latency in frames + 1) * dt`` of the mean latency; no row when no change
+        was followed), share of followed changes (``rate``), success per scenario (mean ± std
+        over seeds), closing errors (``median`` with its interquartile range over the runs;
+        CNEP's over the runs that closed, and the blind baseline's), the expert maps and the
+        claim.
 
     Raises
     ------
@@ -1673,24 +1675,26 @@ def result_rows(single: dict, switch_runs: list, close_err, one_to_one, seeds, *
                                      per_seed_switch))
     if len(lat_steps):
         rows.append(ResultRow("CNEP-4", "switching_runs", "switch_latency_s",
-                              float((lat_steps.mean() + 1) * dt), float(lat_steps.std() * dt),
-                              len(lat_steps)))
+                              float((lat_steps.mean() + 1) * dt), 0.0, len(lat_steps),
+                              statistic="bound", spread_kind="none"))
     rows.append(ResultRow("CNEP-4", "switching_runs", "switched_fraction",
-                          float(np.mean(ok_switch)), 0.0, len(ok_switch)))
+                          float(np.mean(ok_switch)), 0.0, len(ok_switch), statistic="rate"))
     for k in range(len(SCENARIOS)):
         n1 = len(single[k]) // len(seeds)
         rows.append(ResultRow.over_seeds(
             "CNEP-4", f"scenario_{k}", "success_rate",
             [float(np.mean([ep.success for ep in single[k][i * n1:(i + 1) * n1]]))
              for i in range(len(seeds))]))
+    def median_row(method, errors):
+        q1, med, q3 = np.percentile(errors, [25, 50, 75])
+        return ResultRow(method, "single_runs", "closing_error_mm", float(med), float(q3 - q1),
+                         len(errors), statistic="median", spread_kind="iqr")
+
     if len(closed):
-        rows.append(ResultRow("CNEP-4", "single_runs", "closing_error_mm",
-                              float(np.median(closed[:, 0])), float(closed[:, 0].std()),
-                              len(closed)))
-    rows.append(ResultRow("blind (nominal grasp point)", "single_runs", "closing_error_mm",
-                          float(np.median(close_err[:, 2])), float(close_err[:, 2].std()),
-                          len(close_err)))
+        rows.append(median_row("CNEP-4", closed[:, 0]))
+    rows.append(median_row("blind (nominal grasp point)", close_err[:, 2]))
     rows.append(ResultRow.over_seeds("CNEP-4", "expert_map", "one_to_one",
                                      [float(x) for x in one_to_one]))
-    rows.append(ResultRow("CNEP-4", "pick_and_place", "claim", float(claim), 0.0, 1))
+    rows.append(ResultRow("CNEP-4", "pick_and_place", "claim", float(claim), 0.0, 1,
+                          statistic="claim"))
     return rows

@@ -464,12 +464,14 @@ def _summarise(methods: dict[str, list[dict]], column: str, rows: list, table: l
             continue
         entry = {"method": name, "dataset": column, "n": len(group)}
         for metric, field in (("nearest_demo_mad", "mad"), ("nearest_demo_mse", "mse")):
-            row = ResultRow.over_seeds(name, column, metric, [np.mean(r[field]) for r in group])
+            # the thesis' "±": the spread over the 50 tests (of the seed-averaged errors)
+            test_std = float(np.mean([r[field] for r in group], axis=0).std())
+            row = ResultRow.over_seeds(name, column, metric, [np.mean(r[field]) for r in group],
+                                       test_std=test_std)
             rows.append(row)
             entry[field] = row.mean
             entry[field + "_std"] = row.std
-            # the thesis' "±": the spread over the 50 tests (of the seed-averaged errors)
-            entry[field + "_test_std"] = float(np.mean([r[field] for r in group], axis=0).std())
+            entry[field + "_test_std"] = test_std
         table.append(entry)
 
 

@@ -316,11 +316,15 @@ def table_5_1(runs, promps: dict) -> dict:
             entry = {"method": name, "set": set_name, "n": len(group)}
             for metric, field in (("whole_trajectory_error", "full"),
                                   ("unobserved_mse", "unobserved")):
+                # the thesis' "±": the spread over the tests of the seed-averaged errors
+                test_std = float(np.mean([r[field] for r in group], axis=0).std())
                 row = ResultRow.over_seeds(name, set_name, metric,
-                                           [np.mean(r[field]) for r in group])
+                                           [np.mean(r[field]) for r in group],
+                                           test_std=test_std)
                 rows.append(row)
                 entry[metric] = row.mean
                 entry[metric + "_std"] = row.std
+                entry[metric + "_test_std"] = test_std
             table.append(entry)
         if "PEMP" in methods:
             pemp = [r["unobserved"] for r in methods["PEMP"]]

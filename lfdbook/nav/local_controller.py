@@ -672,8 +672,10 @@ def _rows(method: str, dataset: str, summary: metrics.Summary, keys) -> list[Res
         s = summary[key]
         if s.n == 0 or not math.isfinite(s.mean):
             continue
-        out.append(ResultRow(method, dataset, key, s.mean, s.std if math.isfinite(s.std)
-                             else 0.0, s.n))
+        spread = math.isfinite(s.std)
+        out.append(ResultRow(method, dataset, key, s.mean, s.std if spread else 0.0, s.n,
+                             statistic="mean",
+                             spread_kind="std_over_tests" if spread else "none"))
     return out
 
 
@@ -752,8 +754,13 @@ def table_3_2(profile: str, sizes: Sequence[int] = (50, 250, 500, 1000, 1500), *
         eps, summary = evaluate(controller, scenarios, env=env)
         episodes[name], summaries[name] = eps, summary
         counts[name] = int(sum(ep.collision for ep in eps))
-        # the thesis' "Collision Count" is a count over the tests, not a per-test mean
-        rows += [ResultRow(r.method, r.dataset, r.metric, float(counts[name]), 0.0, len(eps))
-                 if r.metric == "collisions" else r for r in _rows(name, dataset, summary, keys)]
+        # the thesis' "Collision Count", IZIC and PZIC are totals over the tests (integers),
+        # not per-test means: collisions counts the tests that ended in one
+        totals = {"collisions": float(counts[name]),
+                  **{k: float(round(summary[k].mean * summary[k].n))
+                     for k in ("izic", "pzic") if k in keys}}
+        rows += [ResultRow(r.method, r.dataset, r.metric, totals[r.metric], 0.0, len(eps),
+                           statistic="total", spread_kind="none")
+                 if r.metric in totals else r for r in _rows(name, dataset, summary, keys)]
     return TableResult(rows, summaries, episodes, dataset, time.perf_counter() - t0,
                        {"collision_count": counts, "sizes": sizes})
