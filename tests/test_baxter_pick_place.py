@@ -499,10 +499,17 @@ def test_switched_and_placed_and_the_result_rows():
     lat = np.array([2, 3, 1, 1, 1, 4, 0], float)
     row = by["CNEP-4", "switching_runs", "switch_latency_s"]
     assert np.isclose(row.mean, (lat.mean() + 1) * 0.1) and row.n == 7
-    assert np.isclose(by["CNEP-4", "switching_runs", "switched_fraction"].mean, 7 / 8)
+    assert (row.statistic, row.spread_kind, row.std) == ("bound", "none", 0.0)
+    frac = by["CNEP-4", "switching_runs", "switched_fraction"]
+    assert np.isclose(frac.mean, 7 / 8) and frac.statistic == "rate"
     assert np.isclose(by["CNEP-4", "scenario_0", "success_rate"].mean, 0.75)
-    assert np.isclose(by["CNEP-4", "single_runs", "closing_error_mm"].mean, 3.0)
-    assert by["blind (nominal grasp point)", "single_runs", "closing_error_mm"].n == 3
+    close = by["CNEP-4", "single_runs", "closing_error_mm"]
+    # a median with its interquartile range (not a std around the mean)
+    assert np.isclose(close.mean, 3.0) and (close.statistic, close.spread_kind) == ("median",
+                                                                                  "iqr")
+    assert np.isclose(close.std, 3.5 - 2.5)
+    blind = by["blind (nominal grasp point)", "single_runs", "closing_error_mm"]
+    assert blind.n == 3 and np.isclose(blind.mean, 20.0) and np.isclose(blind.std, 25.5 - 16)
     assert np.isclose(by["CNEP-4", "expert_map", "one_to_one"].mean, 0.5)
     assert by["CNEP-4", "pick_and_place", "claim"].mean == 0.0
     never = [{"seed": 0, "episode": ok, "latency": [None]}]

@@ -153,11 +153,15 @@ def test_tables_summarise_over_seeds_and_compare_against_cnep():
     # per-seed means 0.02 and 0.06: mean 0.04, sample std 0.0283, n = 2
     assert cnep.mean == pytest.approx(0.04) and cnep.n == 2
     assert cnep.std == pytest.approx(np.std([0.02, 0.06], ddof=1))
+    assert (cnep.statistic, cnep.spread_kind) == ("mean", "std_over_seeds")
+    # the thesis' ±: the spread over the tests of the seed-averaged errors (0.02 and 0.06)
+    assert cnep.test_std == pytest.approx(0.02)
     mse = row[("CNEP", "bimodal", "nearest_demo_mse")]
     assert mse.mean == pytest.approx(np.mean([(0.01**2 + 0.03**2) / 2, (0.03**2 + 0.09**2) / 2]))
     assert row[("ProMP", "unimodal", "nearest_demo_mad")].std == 0.0
     entry = next(e for e in t["table"] if e["method"] == "ProMP" and e["dataset"] == "bimodal")
     assert entry["mad_test_std"] == pytest.approx(0.1)  # spread of 0.2 and 0.4
+    assert row[("ProMP", "bimodal", "nearest_demo_mad")].test_std == pytest.approx(0.1)
     versus = t["tests"]["bimodal"]
     assert set(versus) == {"ProMP", "CNMP", "Stable MP"}
     assert versus["CNMP"]["ratio"] == pytest.approx(0.04 / 0.2)

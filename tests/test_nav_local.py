@@ -178,3 +178,25 @@ def test_tiny_trained_controller_reaches_goal(env, trained, start, goal):
     assert heading @ to_goal / (np.linalg.norm(heading) * np.linalg.norm(to_goal)) > 0.98
     assert metrics.ade_to_straight_line(ep.robot, sc.start, sc.goal) < 0.4
     assert ep.num_steps * ep.dt < 30.0
+
+
+def test_table_3_2_writes_totals_over_the_tests(monkeypatch):
+    """Collisions, IZIC and PZIC are totals over the tests (the thesis' integers); ADE a mean
+    with its std over the tests (a fake controller and evaluation: no training, no rollout)."""
+    from types import SimpleNamespace
+
+    per_test = [dict(success=not c, collisions=float(c), ade=a, izic=float(i), pzic=float(p))
+                for c, a, i, p in ((1, 0.5, 2, 3), (0, 1.5, 0, 1), (1, 1.0, 1, 0))]
+    monkeypatch.setattr(lc, "trained_local_controller", lambda *a, **k: object())
+    monkeypatch.setattr(lc, "evaluate", lambda controller, scenarios, env=None: (
+        [SimpleNamespace(collision=bool(r["collisions"])) for r in per_test],
+        metrics.aggregate(per_test)))
+    suite = [Scenario(start=(0.0, 0.0), goal=(1.0, 0.0))] * 3
+    table = lc.table_3_2("smoke", sizes=[50], suite=suite)
+    rows = {r.metric: r for r in table.rows}
+    assert (rows["collisions"].mean, rows["collisions"].statistic) == (2.0, "total")
+    assert (rows["izic"].mean, rows["pzic"].mean) == (3.0, 4.0)
+    assert all(rows[k].spread_kind == "none" and rows[k].n == 3
+               for k in ("collisions", "izic", "pzic"))
+    assert rows["ade"].statistic == "mean" and rows["ade"].spread_kind == "std_over_tests"
+    assert rows["ade"].std == pytest.approx(0.5)

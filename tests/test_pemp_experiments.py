@@ -104,6 +104,7 @@ def test_table_5_1_rows_and_significance_on_a_made_up_case():
     assert pemp.mean == pytest.approx(np.mean(per_seed))
     assert pemp.std == pytest.approx(np.std(per_seed, ddof=1))
     assert pemp.n == 3
+    assert pemp.test_std == pytest.approx(np.mean(good, axis=0).std())
     vs = out["tests"]["simple"]["CNMP"]
     assert vs["tests_won"] == 1.0 and vs["wilcoxon_p"] < 1e-6 and vs["welch_p"] < 1e-3
     # the test is one-sided: the reverse comparison is not significant
