@@ -24,7 +24,9 @@ from lfdbook.results import ExperimentResult, ResultRow
 
 def _result(experiment, rows):
     return ExperimentResult(experiment, "full", [0, 1, 2],
-                            [ResultRow(m, d, k, v, 0.0, 3) for m, d, k, v in rows],
+                            [ResultRow(m, d, k, v, 0.0, 3,
+                                       statistic="p_value" if k == "p" else "mean")
+                             for m, d, k, v in rows],
                             1.0, "test", versions={}, provenance=None)
 
 
