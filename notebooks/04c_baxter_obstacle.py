@@ -467,8 +467,10 @@ for method, r in shown.items():
 # the button. The pooled rates can hide a weaker seed; the per-seed rates printed above show
 # whether one misses a threshold. The smoke profile trains for a few dozen iterations only,
 # so there the claim is not expected to hold. The quick profile trains one seed for half the
-# full profile's iterations; a joint-space CNEP trained that briefly may still end short of
-# the button, in which case the press check, and with it the claim, fails there.
+# full profile's iterations; a joint-space CNEP trained that briefly may still clip the box or
+# end short of the button, so there the notebook asserts the part of the claim that held for
+# `SEED` = 0, 1 and 2: the whole claim in Cartesian space, and in joint space that CNMP
+# collides significantly more often than CNEP. The `full` profile asserts the whole claim.
 
 # %%
 claim = bo.claim_holds(summary)
@@ -491,6 +493,14 @@ for space in bo.SPACES:
           f"{cnmp['n']}; CNEP passed left {cnep['sides']['left']}, right "
           f"{cnep['sides']['right']}, through {cnep['sides']['through']}")
 print("check: the thesis' claim holds (both spaces):", claim)
+quick_claim = (bo.claim_holds(summary, spaces=("cartesian",))
+               and summary["tests"]["joint"]["mcnemar"]["p"] < bo.ALPHA)
+print("check: the Cartesian claim holds and CNMP collides more often in joint space:",
+      quick_claim)
+if PROFILE == "full":
+    assert claim, "the thesis' claim does not hold in the full run"
+elif PROFILE == "quick":
+    assert quick_claim, "the quick run's part of the claim does not hold"
 
 # %% [markdown]
 # ## Saving the results (`full` profile)

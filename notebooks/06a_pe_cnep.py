@@ -242,10 +242,12 @@ plt.show()
 # movement (one cycle).
 
 # %%
+rhythm_wins = {}
 for p in ("random", "first_cycle"):
     for lin, enc in (("CNMP", "PEMP"), ("CNEP", "PE-CNEP")):
         wins = [a < b for a, b in zip(seed_means("mse_periodic", enc, p),
                                       seed_means("mse_periodic", lin, p), strict=True)]
+        rhythm_wins[p, enc] = all(wins)
         print(f"check: {enc} draws the rhythm (y0) better than {lin} ({p}), every seed: "
               f"{all(wins)} ({sum(wins)} of {len(seeds)})")
     wins = [a < b for a, b in zip(seed_means("mse_drift", "PE-CNEP-both", p),
@@ -454,6 +456,13 @@ elif hurt:
 else:
     verdict = f"no detectable difference between {best_pe} and {best_other}"
 print(f"\nverdict ({PROFILE}, {len(seeds)} seed(s)): {verdict}")
+if PROFILE != "smoke":
+    # the encoding's own effect, on the rhythm, in both protocols (every seed)
+    assert all(rhythm_wins.values()), rhythm_wins
+    # the verdict: under `full` the best other model (PEMP) is significantly better than the
+    # better PE-CNEP; under `quick` (one seed, half the training) that PE-CNEP at least does not
+    # beat it, which held for SEED = 0, 1 and 2
+    assert (hurt if PROFILE == "full" else not helped), verdict
 
 # %% [markdown]
 # How to read the checks: the first two lines are the study's verdict on Section 6.3's

@@ -664,6 +664,14 @@ print(f"check: the two-expert CNEP's gate routes by side (> 0.5) in every seed: 
       f"{bool(min(routing) > 0.5)}  (routing {np.round(routing, 2).tolist()})")
 print("check: trained on start and goal only, the CNEP is no better than the CNP (through "
       f"rates not significantly different, or within 0.05): {ep_same}")
+if PROFILE != "smoke":
+    # what held for SEED = 0, 1 and 2 under `quick`: the CNP averages the modes, and the CNEP
+    # keeps a significantly larger closest distance to the pedestrians
+    assert cnp_rate >= 0.5 * line_rate and cnep_farther, (cnp_rate, line_rate, p_closest)
+if PROFILE == "full":
+    # the verdict of record: the four-expert CNEP helped (every seed, against both the CNP and
+    # the control with its own sampler)
+    assert k4_helped, "the four-expert CNEP no longer helps in every seed"
 
 # %% [markdown]
 # How to read the checks. The main check asks for a significant reduction of the plans through

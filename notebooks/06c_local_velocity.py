@@ -430,13 +430,21 @@ for a in arms[1:]:
     n_coll = {b: int(sum(np.sum(per_task[n, b]['collisions']) for n in suites))
               for b in ("CNP-position", a)}
     print(f"collisions over all suites and seeds: {n_coll}")
+if PROFILE != "smoke":
+    # held for SEED = 0, 1 and 2 under `quick`: both velocity inputs predict the demonstrator
+    # better on held-out runs (the premise); the crossing verdicts vary from seed to seed there
+    assert all(t.mean_diff < 0 and t.significant() for t in rmse_tests.values()), rmse_tests
+if PROFILE == "full":
+    # the verdict of record: the pedestrian's own velocity helped on the main comparison
+    assert helped["CNP-ground-velocity"], "CNP-ground-velocity no longer helps in the crossings"
 
 # %% [markdown]
 # **Discussion.** What follows describes the `full` profile (five training seeds, the whole
 # suites; `results/beyond_local_velocity.json`); the checks above print whether the run in
-# front of you agrees. The `quick` profile, with two seeds and part of the crowd suite, agrees
-# on the ground-velocity arm but not always on the relative one, whose behaviour changes a lot
-# from seed to seed (the ± column of its rows).
+# front of you agrees. The `quick` profile, with two seeds and part of the crowd suite, is too
+# small for the crossing verdicts: which arm "helped" there changes with `SEED` (the relative
+# arm's behaviour most, the ± column of its rows), so under `quick` the notebook asserts only
+# the premise, the better held-out predictions, and under `full` the verdict.
 #
 # * **The premise holds.** In the demonstrations the SFM robot backs off or stops when the
 #   person ahead walks at it and keeps driving when they walk away (the row statistics near

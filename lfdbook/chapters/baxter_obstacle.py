@@ -640,12 +640,17 @@ def summarise(runs) -> dict:
 
 
 def claim_holds(summary: dict, *, free_rate: float = FREE_RATE, press_rate: float = PRESS_RATE,
-                alpha: float = ALPHA) -> bool:
-    """The thesis' claim, measured: in both spaces CNEP is collision-free in at least
-    ``free_rate`` of the runs, presses the button in at least ``press_rate`` of them (a CNEP
-    that avoids the box by never getting to the button does not count), and CNMP collides
-    significantly more often (McNemar p < alpha).  Rates are pooled over seeds and starts."""
-    for space in SPACES:
+                alpha: float = ALPHA, spaces=SPACES) -> bool:
+    """The thesis' claim, measured: in each of ``spaces`` (both by default) CNEP is
+    collision-free in at least ``free_rate`` of the runs, presses the button in at least
+    ``press_rate`` of them (a CNEP that avoids the box by never getting to the button does not
+    count), and CNMP collides significantly more often (McNemar p < alpha).  Rates are pooled
+    over seeds and starts."""
+    spaces = tuple(spaces)
+    unknown = set(spaces) - set(SPACES)
+    if not spaces or unknown:
+        raise ValueError(f"spaces must be a non-empty selection of {SPACES}, got {spaces!r}")
+    for space in spaces:
         g = summary["groups"].get(("CNEP", space))
         test = summary["tests"].get(space)
         if g is None or test is None:
