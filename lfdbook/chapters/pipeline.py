@@ -25,12 +25,41 @@ import numpy as np
 from lfdbook.evaluation.stats import two_proportion_z_test, welch_t_test
 from lfdbook.nav.metrics import THESIS_ZONES, metrics_of_episode
 from lfdbook.nav.world import SocialNavEnv, rollout
+from lfdbook.validation import check_bool
 
 __all__ = ["COMPARED", "compare_methods", "final_flagged_run", "figure_3_13", "figure_3_15",
-           "paired_by_task", "run_suite", "summarise", "values"]
+           "paired_by_task", "pipeline_factory", "run_suite", "summarise", "values"]
 
 #: The per-episode metrics of Figures 3.13 and 3.15 (closest distance, zone counts, durations).
 COMPARED = ("closest_distance", "izic", "pzic", "intimate_duration", "personal_duration")
+
+
+def pipeline_factory(planner, local_model, *, detector=None,
+                     monitor_only: bool = False) -> Callable[[SocialNavEnv], object]:
+    """A factory ``env -> NavigationPipeline`` (a fresh pipeline per task), as notebook 03e builds
+    one: ``planner`` plans the via points, a :class:`~lfdbook.nav.local_controller.LocalCNPController`
+    of the trained ``local_model`` drives to them and, with a ``detector``, the SFM takes over
+    while the score stays above its threshold (back below half of it for 10 steps, notebook 3d's
+    hysteresis; ``monitor_only`` records the hand-overs without making them).
+    """
+    from lfdbook.nav.arbiter import Hysteresis
+    from lfdbook.nav.local_controller import LocalCNPController
+    from lfdbook.nav.pipeline import NavigationPipeline
+    from lfdbook.nav.sfm import SFMController
+
+    check_bool("monitor_only", monitor_only)
+    if detector is not None and not hasattr(detector, "threshold"):
+        raise TypeError(f"detector must be a calibrated detector (with a threshold) or None, "
+                        f"got {type(detector).__name__}")
+
+    def make(env: SocialNavEnv):
+        hysteresis = (None if detector is None
+                      else Hysteresis(detector.threshold, 0.5 * detector.threshold, 10))
+        return NavigationPipeline(planner, LocalCNPController.for_env(env, local_model),
+                                  detector=detector, fallback=SFMController.for_env(env),
+                                  hysteresis=hysteresis, monitor_only=monitor_only, dt=env.dt)
+
+    return make
 
 
 def run_suite(make_controller: Callable[[SocialNavEnv], object], suite: Sequence, *,
