@@ -36,9 +36,10 @@ COMPARED = ("closest_distance", "izic", "pzic", "intimate_duration", "personal_d
 
 def pipeline_factory(planner, local_model, *, detector=None,
                      monitor_only: bool = False) -> Callable[[SocialNavEnv], object]:
-    """A factory ``env -> NavigationPipeline`` (a fresh pipeline per task), as notebook 03e builds
-    one: ``planner`` plans the via points, a :class:`~lfdbook.nav.local_controller.LocalCNPController`
-    of the trained ``local_model`` drives to them and, with a ``detector``, the SFM takes over
+    """A factory ``env -> NavigationPipeline`` (a fresh pipeline per task), as notebook 03e
+    builds one: ``planner`` plans the via points, a
+    :class:`~lfdbook.nav.local_controller.LocalCNPController` of the trained ``local_model``
+    drives to them and, with a ``detector``, the SFM takes over
     while the score stays above its threshold (back below half of it for 10 steps, notebook 3d's
     hysteresis; ``monitor_only`` records the hand-overs without making them).
     """
