@@ -339,3 +339,11 @@ def test_figure_3_13_runs_the_baseline_once_and_pairs_the_tasks():
     assert len(fig["rows"]["pipeline"]) == 2 and fig["paired"]["closest_distance"]["n"] == 2
     with pytest.raises(TypeError, match="sequence"):
         px.figure_3_13(make, make, suite)
+
+
+def test_pipeline_factory_checks_its_arguments():
+    with pytest.raises(TypeError, match="monitor_only"):
+        px.pipeline_factory(object(), object(), monitor_only="yes")
+    with pytest.raises(TypeError, match="detector"):
+        px.pipeline_factory(object(), object(), detector=object())
+    assert callable(px.pipeline_factory(object(), object()))
