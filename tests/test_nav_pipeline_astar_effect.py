@@ -8,7 +8,7 @@ prediction (in the crowds the full run's RND hardly hands over), and the first 2
 (:func:`lfdbook.chapters.pipeline.paired_by_task`).
 
 Measured on the book's 2-core machine (one torch thread) with training seeds 0 / 1 / 2
-(``/tmp`` probe that builds exactly this fixture, ``python probe.py SEED 20 600 1000 300``):
+(the fixture below with ``SEED`` changed):
 
     seed   pipeline closest distance   A*+EB     difference   paired t-test p
     0      0.836 m                     0.742 m   +0.094 m      0.007
