@@ -118,10 +118,12 @@ def test_named_effect_tests_exist():
 
 def test_every_claim_that_holds_names_an_existing_effect_test():
     results = report.load_results(RESULTS_DIR)
-    untested = [c.id for c in CLAIMS
-                if evaluate(c, results).status == HOLDS and (c.test is None
-                                                             or not _test_exists(c.test))]
+    untested = [c.id for c in CLAIMS if evaluate(c, results).status == HOLDS
+                and not (c.test is not None and _test_exists(c.test))
+                and not (c.test is None and c.test_note)]
     assert untested == [], f"claims that hold without an effect test: {untested}"
+    # a named test must exist even where a note explains its scope
+    assert all(_test_exists(c.test) for c in CLAIMS if c.test is not None)
 
 
 def test_the_table_has_one_short_row_per_claim_and_notes_below():

@@ -83,6 +83,9 @@ class Claim:
     section: tuple[str, str]  # (executed notebook stem, heading anchor)
     p_value: Key | None = None
     test: str | None = None  # pytest node id of the effect test
+    #: what the effect test checks when it is only part of the claim, or, without a test, why
+    #: none runs in ``make test`` and what checks the claim instead (shown in the notes)
+    test_note: str | None = None
 
     @property
     def keys(self) -> tuple[Key, ...]:
@@ -246,6 +249,10 @@ CLAIMS: list[Claim] = [
         ),
         shown=(("ATG real", _k(_T31[0], "CNP-SCAND-like", _T31[1], "time_to_goal")),
                ("sim", _k(_T31[0], "CNP-sim", _T31[1], "time_to_goal"))),
+        test="tests/test_nav_local_effect.py::"
+             "test_learned_local_controllers_are_slower_and_scand_like_intrudes_more",
+        test_note="the test checks the parts that hold: both learned controllers are slower "
+                  "than the SFM, and the SCAND-like one enters more personal zones",
         section=("03c_local_controller",
                  "table-3-1-comparison-of-the-local-controllers-section-3-3-3"),
     ),
@@ -265,6 +272,8 @@ CLAIMS: list[Claim] = [
         ),
         shown=(("collisions D50", _t32(50, "collisions")),
                ("D500", _t32(500, "collisions"))),
+        test="tests/test_nav_local_effect.py::test_more_demonstrations_fewer_collisions_in_clutter",
+        test_note="the test compares D = 50 with D = 300 on the cluttered suite",
         section=("03c_local_controller",
                  "table-3-2-how-many-demonstrations-the-local-controller-needs-section-3-3-6"),
     ),
@@ -289,6 +298,10 @@ CLAIMS: list[Claim] = [
         shown=(("distance", _k(_F313[0], "pipeline", _F313[1], "closest_distance")),
                ("A*+EB", _k(_F313[0], "A*+EB", _F313[1], "closest_distance"))),
         p_value=_k(_F313[0], "pipeline vs A*+EB", _F313[1], "paired_t_p_closest_distance"),
+        test="tests/test_nav_pipeline_astar_effect.py::"
+             "test_pipeline_keeps_more_distance_than_astar_elastic_bands",
+        test_note="at the test's reduced budget only the distance part shows; the intrusion "
+                  "parts are checked by notebook 3e's full run",
         section=("03e_pipeline", "figure-3-13-the-pipeline-against-a-elastic-bands"),
     ),
     Claim(
@@ -342,6 +355,11 @@ CLAIMS: list[Claim] = [
         ),
         shown=(("CNEP", _t4("table_4_2", "CNEP", "multimodal")),
                ("MoE", _t4("table_4_2", "CNEP-MoE", "multimodal"))),
+        test="tests/test_cnep_ablation_effect.py::"
+             "test_without_the_batch_entropy_the_gate_collapses_onto_one_expert",
+        test_note="the accuracy gap needs 15k-30k iterations; the test checks its cause on a "
+                  "2,500-iteration budget: without the batch entropy (CNEP-Uni) the gate sends "
+                  "every test to one expert, with it both experts are used",
         section=("04b_cnep_benchmarks",
                  "table-4-2-what-each-loss-term-and-the-read-out-contribute"),
     ),
@@ -362,6 +380,10 @@ CLAIMS: list[Claim] = [
         ),
         shown=(("6 modes: CNEP-8", _t4("table_4_3", "CNEP-8", "6_modes")),
                ("CNEP-2", _t4("table_4_3", "CNEP-2", "6_modes"))),
+        test_note="no effect test runs in make test: the pattern needs 30k-iteration trainings "
+                  "with up to 8 experts (minutes each), and below that budget no model has "
+                  "learned even the bimodal set; notebook 4b's full profile asserts it "
+                  "(CNEP-8 and CNEP-4 below 0.8 and 0.85 of CNEP-2's error at 6 modes)",
         section=("04b_cnep_benchmarks", "table-4-3-how-many-experts"),
     ),
     Claim(
@@ -533,7 +555,7 @@ def _shown_cell(verdict: Verdict, targets: Sequence[Target]) -> str:
 
 
 def _test_cell(verdict: Verdict) -> str:
-    test = "test" if verdict.claim.test else "no test"
+    test = "test" if verdict.claim.test else "no test" + ("*" if verdict.claim.test_note else "")
     p = verdict.p
     return test if p is None else f"{test}, p = {_num(p)}"
 
@@ -570,6 +592,8 @@ def render_claims(results: Mapping[str, ExperimentResult], claims: Sequence[Clai
         c = v.claim
         parts = "; ".join(f"{_PART[ok]} {text}" for text, ok in v.parts)
         test = f"effect test `{c.test}`" if c.test else "no effect test yet"
+        if c.test_note:
+            test += f" ({c.test_note})"
         p = ""
         if c.p_value is not None:
             p = f"; p from `{c.p_value[0]}` row {c.p_value[1]} / `{c.p_value[3]}`"
