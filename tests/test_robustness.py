@@ -18,6 +18,7 @@ def fake_execute(monkeypatch):
     calls = []
 
     def execute_notebook(source, profile, *, build_dir, seed=None, force=False):
+        assert force  # a robustness run always executes
         calls.append((Path(source).stem, seed, Path(build_dir)))
         if Path(source).stem == "01_movement_primitives" and seed == 2:
             raise harness.NotebookExecutionError(
@@ -42,12 +43,33 @@ def test_runs_every_seed_records_failures_and_keeps_other_rows(tmp_path, fake_ex
     assert dirs["00_tour", None] == tmp_path
     assert dirs["00_tour", 1] == tmp_path / "robustness" / "seed-1"
     assert load_robustness(path) == runs
-    # a partial re-run replaces only its own rows
-    again = run_robustness([1], names=["00_tour"], jobs=1, build_dir=tmp_path, path=path)
+    # a passed run is kept while the notebook's code is unchanged; a failed one is repeated
+    n_calls = len(fake_execute)
+    again = run_robustness(SEEDS, names=names, jobs=1, build_dir=tmp_path, path=path)
+    assert fake_execute[n_calls:] == [("01_movement_primitives", 2,
+                                       tmp_path / "robustness" / "seed-2")]
     assert len(again) == len(runs) and load_robustness(path) == again
+    # force repeats a partial selection, and replaces only its own rows
+    forced = run_robustness([1], names=["00_tour"], jobs=1, build_dir=tmp_path, path=path,
+                            force=True)
+    assert len(fake_execute) == n_calls + 2 and len(forced) == len(runs)
     table = render_markdown(again)
     assert "| 01_movement_primitives | passed, 2 s | passed, 2 s | **failed** (1) |" in table
-    assert "AssertionError: 0.71" in table
+    assert "AssertionError: 0.71" in table and "s (older code)" not in table
+    current = {"00_tour": "another", "01_movement_primitives": runs[3].fingerprint}
+    assert "| 00_tour | passed, 2 s (older code) |" in render_markdown(again, current)
+
+
+def test_the_code_fingerprint_ignores_the_prose(tmp_path):
+    text = harness.NOTEBOOK_DIR.joinpath("00_tour.py").read_text()
+    a, b = tmp_path / "a.py", tmp_path / "b.py"
+    a.write_text(text)
+    b.write_text(text.replace("# %% [markdown]\n", "# %% [markdown]\n# Another sentence.\n", 1))
+    assert harness.fingerprint(a, "quick") != harness.fingerprint(b, "quick")
+    assert harness.code_fingerprint(a, "quick") == harness.code_fingerprint(b, "quick")
+    c = tmp_path / "c.py"
+    c.write_text(text.replace("SEED = 0", "SEED = 0\nEXTRA = 1", 1))
+    assert harness.code_fingerprint(a, "quick") != harness.code_fingerprint(c, "quick")
 
 
 def test_bad_arguments_are_refused(tmp_path, fake_execute):

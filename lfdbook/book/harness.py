@@ -161,9 +161,20 @@ def fingerprint(source: Path, profile: str, *, root: Path = REPO_ROOT) -> str:
     """Hash of what a notebook's executed output depends on: the profile, the notebook source,
     the source of the ``lfdbook`` modules it imports (transitively) and the lock files.  A source
     that does not parse falls back to every package file."""
+    return _digest(source, profile, Path(source).read_bytes(), root)
+
+
+def code_fingerprint(source: Path, profile: str, *, root: Path = REPO_ROOT) -> str:
+    """:func:`fingerprint` over the notebook's code cells only: what decides whether its asserts
+    pass and how long it runs (an edit of the prose leaves it unchanged)."""
+    code = [c.source for c in read_source(source).cells if c.cell_type == "code"]
+    return _digest(source, profile, "\n# %%\n".join(code).encode(), root)
+
+
+def _digest(source: Path, profile: str, text: bytes, root: Path) -> str:
     h = hashlib.sha256()
     h.update(profile.encode())
-    h.update(Path(source).read_bytes())
+    h.update(text)
     modules = notebook_modules(source, root)
     if modules is None:
         package = Path(root) / sources.PACKAGE
@@ -363,14 +374,14 @@ def _run_one(job: tuple) -> SeedRun:
     """Execute one (notebook, seed) job (top-level, so that a worker process can run it)."""
     from lfdbook.results import git_state
 
-    source, profile, seed, build_dir, force = job
+    source, profile, seed, build_dir = job
     source = Path(source)
-    digest = fingerprint(source, profile)
+    digest = code_fingerprint(source, profile)
     error = None
     try:
         rec = execute_notebook(source, profile, build_dir=seed_build_dir(seed, build_dir),
-                               seed=None if seed == BOOK_SEED else seed, force=force)
-        wall = rec.wall_s if rec.executed else _wall_time(rec.output)
+                               seed=None if seed == BOOK_SEED else seed, force=True)
+        wall = rec.wall_s
     except (NotebookExecutionError, NotebookCheckError) as exc:
         error = str(exc).split("\n  executed copy")[0]
         wall = 0.0
@@ -385,6 +396,8 @@ def run_robustness(seeds=(0, 1, 2), *, names: list[str] | None = None, profile: 
                    force: bool = False) -> list[SeedRun]:
     """Run every notebook (or those in ``names``) under each of ``seeds``; record it at ``path``.
 
+    A recorded run that passed is kept, not repeated, while the notebook's code cells and the
+    modules they import are unchanged (:func:`code_fingerprint`; ``force`` repeats it anyway).
     Runs of notebooks and seeds not asked for this time are kept from the existing file, so a
     partial re-run updates only its own rows.  The longest notebooks (by their last recorded
     wall time) start first.  Nothing is raised for a failing notebook: its row says what failed.
@@ -412,7 +425,10 @@ def run_robustness(seeds=(0, 1, 2), *, names: list[str] | None = None, profile: 
             raise ValueError(f"names: no notebook called {', '.join(unknown)}")
         sources = [s for s in sources if s.stem in names]
     old = {(r.notebook, r.seed): r for r in (load_robustness(path) if path else [])}
-    work = [(s, prof.name, seed, Path(build_dir), force) for s in sources for seed in seeds]
+    current = {s.stem: code_fingerprint(s, prof.name) for s in sources}
+    work = [(s, prof.name, seed, Path(build_dir)) for s in sources for seed in seeds
+            if force or not (old.get((s.stem, seed)) and old[s.stem, seed].passed
+                             and old[s.stem, seed].fingerprint == current[s.stem])]
 
     def last_wall(job) -> float:
         key = (job[0].stem, job[2])
@@ -422,8 +438,12 @@ def run_robustness(seeds=(0, 1, 2), *, names: list[str] | None = None, profile: 
         return _wall_time(book_copy) if book_copy.exists() else 0.0
 
     work.sort(key=last_wall, reverse=True)
+    kept = len(sources) * len(seeds) - len(work)
+    print(f"[lfdbook] {len(work)} run(s) to execute; {kept} unchanged since their recorded pass",
+          flush=True)
     runs = run_jobs(_run_one, work, processes=jobs, threads=1 if jobs > 1 else None,
-                    desc=f"{prof.name} x seeds", progress=jobs > 1, engine="local")
+                    desc=f"{prof.name} x seeds", progress=jobs > 1,
+                    engine="local") if work else []
     merged = dict(old)
     merged.update({(r.notebook, r.seed): r for r in runs})
     ordered = sorted(merged.values(), key=lambda r: (r.notebook, r.seed))
@@ -466,8 +486,9 @@ def stage_book(profile: str, *, build_dir: Path = BUILD_DIR) -> Path:
         junk.unlink()
     api.write_pages(stage / "api")
     found = report.load_results(RESULTS_DIR)
-    text = report.render_markdown(found,
-                                  seed_runs=load_robustness(RESULTS_DIR / ROBUSTNESS_PATH.name))
+    runs = load_robustness(RESULTS_DIR / ROBUSTNESS_PATH.name)
+    current = {s.stem: code_fingerprint(s, "quick") for s in discover_notebooks()}
+    text = report.render_markdown(found, seed_runs=runs, seed_fingerprints=current)
     claims.write_report_figures(found, stage / claims.FIGURE_DIR)  # the report's figures
     page = stage / "report.md"
     if not page.exists() or page.read_text() != text:

@@ -232,9 +232,11 @@ def _rows_table(rows) -> list[str]:
 
 
 def render_markdown(results: dict[str, ExperimentResult], targets=TARGETS,
-                    seed_runs: list[robustness.SeedRun] | None = None) -> str:
+                    seed_runs: list[robustness.SeedRun] | None = None,
+                    seed_fingerprints: dict[str, str] | None = None) -> str:
     """The report page (MyST Markdown); ``seed_runs`` (``results/robustness.json``) add the
-    seed-robustness table at its end."""
+    seed-robustness table at its end, marking runs whose fingerprint differs from the
+    notebook's in ``seed_fingerprints``."""
     rows = compare(results, targets)
     n_done = sum(r.status != NOT_YET for r in rows)
     lines = [
@@ -317,7 +319,7 @@ def render_markdown(results: dict[str, ExperimentResult], targets=TARGETS,
             lines += _rows_table(results[name].rows)
             lines.append("")
     if seed_runs:
-        lines += ["", robustness.render_markdown(seed_runs)]
+        lines += ["", robustness.render_markdown(seed_runs, seed_fingerprints)]
     return "\n".join(lines)
 
 

@@ -62,8 +62,12 @@ def write_robustness(runs: list[SeedRun], profile: str,
                            rows="runs")
 
 
-def render_markdown(runs: list[SeedRun]) -> str:
-    """The report's seed-robustness section: one row per notebook, one column per seed."""
+def render_markdown(runs: list[SeedRun], current: dict[str, str] | None = None) -> str:
+    """The report's seed-robustness section: one row per notebook, one column per seed.
+
+    ``current`` maps a notebook to the code fingerprint of its source today
+    (:func:`lfdbook.book.harness.code_fingerprint`); a run recorded on other code is marked.
+    """
     if not runs:
         return ""
     seeds = sorted({r.seed for r in runs})
@@ -77,7 +81,9 @@ def render_markdown(runs: list[SeedRun]) -> str:
         f"Every notebook's `quick` profile executed with `SEED` = {', '.join(map(str, seeds))} "
         f"(`make robustness`): {n_pass} of {len(runs)} runs passed every assert. A cell gives the "
         "wall time on this 2-core machine (two notebooks at a time, one torch thread each) or the "
-        f"failing assert. Recorded at commit(s) {', '.join(commits)}.", "",
+        f"failing assert. Recorded at commit(s) {', '.join(commits)}; *older code* marks a run "
+        "whose notebook code or imported modules have changed since (`make robustness` repeats "
+        "exactly those).", "",
         "| notebook | " + " | ".join(f"seed {s}" for s in seeds) + " |",
         "|---|" + "---|" * len(seeds),
     ]
@@ -89,7 +95,8 @@ def render_markdown(runs: list[SeedRun]) -> str:
             if r is None:
                 cells.append("not run")
             elif r.passed:
-                cells.append(f"passed, {r.wall_time_s:.0f} s")
+                older = current is not None and current.get(name) != r.fingerprint
+                cells.append(f"passed, {r.wall_time_s:.0f} s" + (" (older code)" if older else ""))
             else:
                 failures.append(r)
                 cells.append(f"**failed** ({len(failures)})")
