@@ -18,8 +18,7 @@ def fake_execute(monkeypatch):
     calls = []
 
     def execute_notebook(source, profile, *, build_dir, seed=None, force=False):
-        assert force  # a robustness run always executes
-        calls.append((Path(source).stem, seed, Path(build_dir)))
+        calls.append((Path(source).stem, seed, Path(build_dir), force))
         if Path(source).stem == "01_movement_primitives" and seed == 2:
             raise harness.NotebookExecutionError(
                 "notebook 01 (PROFILE=quick) failed in cell 7: AssertionError: 0.71\n"
@@ -39,7 +38,8 @@ def test_runs_every_seed_records_failures_and_keeps_other_rows(tmp_path, fake_ex
     assert [(r.notebook, r.seed) for r in failed] == [("01_movement_primitives", 2)]
     assert "AssertionError: 0.71" in failed[0].error and "executed copy" not in failed[0].error
     # seed 0 is the book's own build folder and the notebook's own SEED; others their own
-    dirs = {(n, s): d for n, s, d in fake_execute}
+    dirs = {(n, s): d for n, s, d, _ in fake_execute}
+    assert all(force for *_, force in fake_execute)  # without from_book every run executes
     assert dirs["00_tour", None] == tmp_path
     assert dirs["00_tour", 1] == tmp_path / "robustness" / "seed-1"
     assert load_robustness(path) == runs
@@ -47,12 +47,16 @@ def test_runs_every_seed_records_failures_and_keeps_other_rows(tmp_path, fake_ex
     n_calls = len(fake_execute)
     again = run_robustness(SEEDS, names=names, jobs=1, build_dir=tmp_path, path=path)
     assert fake_execute[n_calls:] == [("01_movement_primitives", 2,
-                                       tmp_path / "robustness" / "seed-2")]
+                                       tmp_path / "robustness" / "seed-2", True)]
     assert len(again) == len(runs) and load_robustness(path) == again
     # force repeats a partial selection, and replaces only its own rows
     forced = run_robustness([1], names=["00_tour"], jobs=1, build_dir=tmp_path, path=path,
                             force=True)
     assert len(fake_execute) == n_calls + 2 and len(forced) == len(runs)
+    # from_book: seed 0 may take make book's copy (execute_notebook then skips an unchanged one)
+    run_robustness([0, 1], names=["00_tour"], jobs=1, build_dir=tmp_path, path=path,
+                   force=True, from_book=True)
+    assert [c[3] for c in fake_execute[-2:]] == [False, True]
     table = render_markdown(again)
     assert "| 01_movement_primitives | passed, 2 s | passed, 2 s | **failed** (1) |" in table
     assert "AssertionError: 0.71" in table and "s (older code)" not in table

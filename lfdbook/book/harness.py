@@ -374,14 +374,16 @@ def _run_one(job: tuple) -> SeedRun:
     """Execute one (notebook, seed) job (top-level, so that a worker process can run it)."""
     from lfdbook.results import git_state
 
-    source, profile, seed, build_dir = job
+    source, profile, seed, build_dir, from_book = job
     source = Path(source)
     digest = code_fingerprint(source, profile)
     error = None
     try:
+        # with from_book, make book's own run of this very code counts for the book's seed
         rec = execute_notebook(source, profile, build_dir=seed_build_dir(seed, build_dir),
-                               seed=None if seed == BOOK_SEED else seed, force=True)
-        wall = rec.wall_s
+                               seed=None if seed == BOOK_SEED else seed,
+                               force=not (from_book and seed == BOOK_SEED))
+        wall = rec.wall_s if rec.executed else _wall_time(rec.output)
     except (NotebookExecutionError, NotebookCheckError) as exc:
         error = str(exc).split("\n  executed copy")[0]
         wall = 0.0
@@ -393,11 +395,13 @@ def _run_one(job: tuple) -> SeedRun:
 
 def run_robustness(seeds=(0, 1, 2), *, names: list[str] | None = None, profile: str = "quick",
                    jobs: int = 2, build_dir: Path = BUILD_DIR, path: Path | None = ROBUSTNESS_PATH,
-                   force: bool = False) -> list[SeedRun]:
+                   force: bool = False, from_book: bool = False) -> list[SeedRun]:
     """Run every notebook (or those in ``names``) under each of ``seeds``; record it at ``path``.
 
     A recorded run that passed is kept, not repeated, while the notebook's code cells and the
     modules they import are unchanged (:func:`code_fingerprint`; ``force`` repeats it anyway).
+    With ``from_book``, seed 0 takes ``make book``'s executed copy where it is of the current
+    notebook (its fingerprint stamp matches) instead of executing the notebook again.
     Runs of notebooks and seeds not asked for this time are kept from the existing file, so a
     partial re-run updates only its own rows.  The longest notebooks (by their last recorded
     wall time) start first.  Nothing is raised for a failing notebook: its row says what failed.
@@ -415,6 +419,7 @@ def run_robustness(seeds=(0, 1, 2), *, names: list[str] | None = None, profile: 
     prof = get_profile(profile)
     jobs = check_positive_int("jobs", jobs)
     check_bool("force", force)
+    check_bool("from_book", from_book)
     seeds = [check_seed(s) for s in seeds]
     if not seeds:
         raise ValueError("seeds must hold at least one seed")
@@ -426,7 +431,7 @@ def run_robustness(seeds=(0, 1, 2), *, names: list[str] | None = None, profile: 
         sources = [s for s in sources if s.stem in names]
     old = {(r.notebook, r.seed): r for r in (load_robustness(path) if path else [])}
     current = {s.stem: code_fingerprint(s, prof.name) for s in sources}
-    work = [(s, prof.name, seed, Path(build_dir)) for s in sources for seed in seeds
+    work = [(s, prof.name, seed, Path(build_dir), from_book) for s in sources for seed in seeds
             if force or not (old.get((s.stem, seed)) and old[s.stem, seed].passed
                              and old[s.stem, seed].fingerprint == current[s.stem])]
 
@@ -556,6 +561,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--force", action="store_true", help="re-execute even if unchanged")
+    p.add_argument("--from-book", action="store_true",
+                   help="seed 0: take make book's executed copies of the current notebooks")
     p.add_argument("--build-dir", type=Path, default=BUILD_DIR)
     p.add_argument("names", nargs="*", help="notebook names (default: all)")
     sub.add_parser("check")
@@ -573,7 +580,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "robustness":
             runs = run_robustness(args.seeds, names=args.names or None, profile=args.profile,
-                                  jobs=args.jobs, build_dir=args.build_dir, force=args.force)
+                                  jobs=args.jobs, build_dir=args.build_dir, force=args.force,
+                                  from_book=args.from_book)
             failed = [r for r in runs if not r.passed]
             for r in failed:
                 print(f"[lfdbook] seed {r.seed}: {r.error}", file=sys.stderr)
