@@ -34,34 +34,36 @@ SEED = 0
 
 def test_pemp_models_wrist3_better_than_cnmp_in_simulation():
     """Simulation (05c): 8 demonstrations of 200 steps (4 train, one held out per cycle
-    count c = 3..6), 1500 iterations (the batch is capped at the 4 training demonstrations).
+    count c = 3..6), 1200 iterations (the batch is capped at the 4 training demonstrations).
 
     ======  =======  =======  =====  =========
     seed    PEMP     CNMP     ratio  tests won
     ======  =======  =======  =====  =========
-    0       0.0466   0.1686   0.276  4/4
-    1       0.0371   0.1603   0.231  4/4
-    2       0.0610   0.1690   0.361  4/4
-    3       0.0459   0.1601   0.287  4/4
-    4       0.0669   0.1651   0.405  4/4
+    0       0.0712   0.1686   0.422  4/4
+    1       0.0555   0.1611   0.344  4/4
+    2       0.0914   0.1690   0.541  4/4
+    3       0.0748   0.1603   0.467  4/4
+    4       0.0699   0.1645   0.425  4/4
     ======  =======  =======  =====  =========
 
-    (flat prediction 0.159-0.168; at 1200 iterations the ratios were 0.34-0.54, at 1000
-    0.44-0.52.)  Band: ratio < 0.6 (worst seed 0.405) and PEMP lower on at least 3 of the 4
-    held-out demonstrations (every seed: 4 of 4; with four tests a one-sided Wilcoxon cannot
-    go below p = 0.0625, so it is not used here).
+    (flat prediction 0.159-0.168; PEMP's worst held-out demonstration 0.116, CNMP's best
+    0.151.  At 1500 iterations the ratios were 0.23-0.41 but the test took over 20 s of CPU;
+    at 1000, seeds 0 and 1 of the training with data seed 0 gave 0.44 and 0.52.)  Band: ratio
+    < 0.75 (worst seed 0.541) and PEMP lower on at least 3 of the 4 held-out demonstrations
+    (every seed: 4 of 4; with four tests a one-sided Wilcoxon cannot go below p = 0.0625, so
+    it is not used here).
     """
     pytest.importorskip("mujoco")
     from lfdbook.chapters import ur10_bottle as ux
 
     data = ux.ur10_dataset(8, 200, data_seed=SEED)
-    grid = ux.train_grid(data, ("CNMP", "PEMP"), [SEED], n_iters=1500, size="medium")
+    grid = ux.train_grid(data, ("CNMP", "PEMP"), [SEED], n_iters=1200, size="medium")
     per_seed = {kind: [ux.heldout_wrist3_mse(ux.heldout_predictions(grid[(SEED, kind)]["model"],
                                                                      data), data)]
                 for kind in ("PEMP", "CNMP")}
     res = ux.over_seeds(per_seed)
     print("simulated UR10, held-out wrist-3 MSE:", res)
-    assert res["ratio"] < 0.6, res
+    assert res["ratio"] < 0.75, res
     assert res["tests_won"] >= 0.75, res
 
 
