@@ -477,6 +477,8 @@ CLAIMS: list[Claim] = [
         shown=(("PEMP", _wrist("ur10_bottle", "ur10_bottle_opening", "PEMP")),
                ("CNMP", _wrist("ur10_bottle", "ur10_bottle_opening", "CNMP"))),
         p_value=_k("ur10_bottle", "PEMP vs CNMP", "ur10_bottle_opening", "wrist3_welch_p"),
+        test="tests/test_ur10_effect.py::"
+             "test_pemp_models_wrist3_better_than_cnmp_in_simulation",
         section=("05c_ur10_bottle", "the-claims"),
     ),
     Claim(
@@ -495,6 +497,8 @@ CLAIMS: list[Claim] = [
                ("CNMP", _wrist("ur10_real", "ur10_real_bottle_opening", "CNMP"))),
         p_value=_k("ur10_real", "PEMP vs CNMP", "ur10_real_bottle_opening",
                    "wrist3_wilcoxon_p"),
+        test="tests/test_ur10_effect.py::"
+             "test_pemp_models_wrist3_better_than_cnmp_on_the_real_recordings",
         section=("05d_ur10_real", "the-claims"),
     ),
 ]
