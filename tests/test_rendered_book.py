@@ -176,7 +176,13 @@ def test_report_claims_table_shows_its_status_column_at_1280_px(smoke_book):
                     pageScroll: de.scrollWidth, pageClient: de.clientWidth,
                     window: window.innerWidth};
         }""")
+        # and every number table of the report fits too
+        wide = page.evaluate("""() => [...document.querySelectorAll('table')].map(t => ({
+            head: (t.closest('section')?.querySelector('h2, h3')?.textContent || '').trim(),
+            scroll: t.parentElement.scrollWidth, client: t.parentElement.clientWidth}))
+            .filter(r => r.scroll > r.client + 1)""")
         browser.close()
+    assert wide == [], f"report tables that scroll sideways at 1280 px: {wide}"
     assert m["col"] >= 0 and m["n"] >= 10, m
     assert m["boxScroll"] <= m["boxClient"] + 1, f"the claims table scrolls sideways: {m}"
     assert m["pageScroll"] <= m["pageClient"] + 1, f"the page scrolls sideways: {m}"
