@@ -124,6 +124,19 @@ def test_plugs_into_the_via_point_protocol(tiny):
     assert res["mad"].shape == (4,) and np.all(res["mad"] < 0.05)
 
 
+def test_predict_many_is_predict_for_every_test_in_one_batch(tiny):
+    demos, model = tiny
+    tests = protocols.via_point_tests(demos, MODES, 6, rng=np.random.default_rng(2),
+                                      threshold=0.4)
+    points = [(t.obs_t, t.obs_y) for t in tests]
+    many = model.predict_many(points, demos.t)
+    one = np.stack([model.predict(t, y, demos.t) for t, y in points])
+    assert many.shape == (6, demos.n_steps, 1)
+    np.testing.assert_allclose(many, one, atol=1e-6)
+    with pytest.raises(TypeError, match="points"):
+        model.predict_many([], demos.t)
+
+
 def test_read_paths_hand_computed():
     # one path through (0, 0), (0.5, 1), (1, 3), then a step back in time that is ignored
     path = np.array([[0.0, 0.0], [0.5, 1.0], [1.0, 3.0], [0.9, 5.0]])[:, None, :]

@@ -471,6 +471,32 @@ class StableMP:
         w = np.where(gap > 0, w, 1.0)[:, :, None]
         return yp[rows, j - 1] * (1 - w) + yp[rows, j] * w
 
+    def _checked_points(self, obs_t, obs_y) -> tuple[np.ndarray, np.ndarray]:
+        obs_t = check_unit_interval("obs_t", as_array("obs_t", obs_t, ndim=1))
+        obs_y = as_array("obs_y", obs_y, ndim=2, last_dim=self.d_y_)
+        if len(obs_y) != len(obs_t):
+            raise ValueError(f"obs_y must have one row per time of obs_t ({len(obs_t)}), got "
+                             f"{len(obs_y)}")
+        return obs_t, obs_y
+
+    def _endpoints(self, obs_t: np.ndarray, obs_y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The ``(K, 1 + d_y)`` start and goal of every skill's rollout for checked points."""
+        k = len(self.skill_labels_)
+        half_step = 0.5 * np.diff(self.t_).min()
+        at_end = np.flatnonzero(np.abs(obs_t - self.t_[-1]) <= half_step)
+        at_start = np.flatnonzero(np.abs(obs_t - self.t_[0]) <= half_step)
+        goal_y = (np.repeat(obs_y[at_end[-1]][None], k, axis=0) if len(at_end)
+                  else self.mean_end_)
+        start_y = (np.repeat(obs_y[at_start[0]][None], k, axis=0) if len(at_start)
+                   else goal_y + self.mean_rel_start_)
+        goal = np.column_stack([np.full(k, self.t_[-1]), goal_y])
+        start = np.column_stack([np.full(k, self.t_[0]), start_y])
+        return start, goal
+
+    @property
+    def _rollout_steps(self) -> int:
+        return int(np.ceil(self.rollout_factor * (len(self.t_) - 1)))
+
     def candidate_paths(self, obs_t, obs_y) -> tuple[np.ndarray, np.ndarray]:
         """Rollouts of every skill for the conditioning points (module docstring, 7).
 
@@ -482,25 +508,47 @@ class StableMP:
             ``(K,)`` summed squared distance of each path to the conditioning points.
         """
         self._check_fitted()
-        obs_t = check_unit_interval("obs_t", as_array("obs_t", obs_t, ndim=1))
-        obs_y = as_array("obs_y", obs_y, ndim=2, last_dim=self.d_y_)
-        if len(obs_y) != len(obs_t):
-            raise ValueError(f"obs_y must have one row per time of obs_t ({len(obs_t)}), got "
-                             f"{len(obs_y)}")
-        k = len(self.skill_labels_)
-        half_step = 0.5 * np.diff(self.t_).min()
-        at_end = np.flatnonzero(np.abs(obs_t - self.t_[-1]) <= half_step)
-        at_start = np.flatnonzero(np.abs(obs_t - self.t_[0]) <= half_step)
-        goal_y = (np.repeat(obs_y[at_end[-1]][None], k, axis=0) if len(at_end)
-                  else self.mean_end_)
-        start_y = (np.repeat(obs_y[at_start[0]][None], k, axis=0) if len(at_start)
-                   else goal_y + self.mean_rel_start_)
-        goal = np.column_stack([np.full(k, self.t_[-1]), goal_y])
-        start = np.column_stack([np.full(k, self.t_[0]), start_y])
-        n_steps = int(np.ceil(self.rollout_factor * (len(self.t_) - 1)))
-        paths = self.rollout(start, goal, self.skill_labels_, n_steps)
+        obs_t, obs_y = self._checked_points(obs_t, obs_y)
+        start, goal = self._endpoints(obs_t, obs_y)
+        paths = self.rollout(start, goal, self.skill_labels_, self._rollout_steps)
         at_obs = self._read_paths(paths, obs_t)                      # (K, P, d_y)
         return paths, ((at_obs - obs_y[None]) ** 2).sum(axis=(1, 2))
+
+    def predict_many(self, points, query_t) -> np.ndarray:
+        """:meth:`predict` (closest skill) for many conditioning sets at once: every skill's
+        rollout for every set runs as one batch, so ``N`` tests cost one rollout, not ``N``.
+
+        Parameters
+        ----------
+        points
+            A sequence of ``(obs_t, obs_y)`` pairs, as :meth:`predict` takes them.
+        query_t
+            ``(Q,)`` times in [0, 1].
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(N, Q, d_y)``, row ``i`` equal to ``predict(*points[i], query_t)``.
+        """
+        self._check_fitted()
+        query_t = check_unit_interval("query_t", as_array("query_t", query_t, ndim=1))
+        if isinstance(points, str | bytes) or not hasattr(points, "__len__") or not len(points):
+            raise TypeError(f"points must be a non-empty sequence of (obs_t, obs_y) pairs, got "
+                            f"{points!r}")
+        checked = [self._checked_points(*p) for p in points]
+        ends = [self._endpoints(t, y) for t, y in checked]
+        k = len(self.skill_labels_)
+        start = np.concatenate([s for s, _ in ends])                   # (N K, 1 + d_y)
+        goal = np.concatenate([g for _, g in ends])
+        idx = np.tile(np.arange(k), len(points))
+        paths = self._rollout_indexed(start, goal, idx, self._rollout_steps)  # (S+1, N K, .)
+        out = np.empty((len(points), len(query_t), self.d_y_))
+        for i, (obs_t, obs_y) in enumerate(checked):
+            own = paths[:, i * k:(i + 1) * k]
+            cost = ((self._read_paths(own, obs_t) - obs_y[None]) ** 2).sum(axis=(1, 2))
+            best = int(np.argmin(cost))
+            out[i] = self._read_paths(own[:, best:best + 1], query_t)[0]
+        return out
 
     def choose_skill(self, obs_t, obs_y):
         """The label of the skill whose rollout passes closest to the conditioning points."""

@@ -202,11 +202,14 @@ def _train_stable_mp(job, train, tests, *, progress, keep_model) -> dict:
     from lfdbook.baselines.stable_mp import StableMP
 
     model = StableMP().fit(train, n_iters=job["n_iters"], seed=job["seed"], progress=progress)
-    res = protocols.evaluate_via_point_tests(model.predict, train, tests)
+    # every test's rollouts in one batch (StableMP.predict_many), handed to the protocol in
+    # the order it asks for them
+    preds = model.predict_many([(t.obs_t, t.obs_y) for t in tests], train.t)
+    ordered = iter(preds)
+    res = protocols.evaluate_via_point_tests(lambda *_: next(ordered), train, tests)
     out = dict(job, n_params=n_params(model.net_), wall_s=float(model.history_["wall_s"]),
                mad=res["mad"].tolist(), mse=res["mse"].tolist(),
-               examples=[np.asarray(model.predict(t.obs_t, t.obs_y, train.t))[:, 0].tolist()
-                         for t in tests[:N_EXAMPLES]])
+               examples=[p[:, 0].tolist() for p in preds[:N_EXAMPLES]])
     if keep_model:
         out["model"] = model
     return out
