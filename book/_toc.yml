@@ -2,11 +2,15 @@
 format: jb-book
 root: intro
 parts:
+  - caption: Teaching with this book
+    chapters:
+      - file: course
   - caption: Getting started
     chapters:
       - file: chapters/00_tour
         sections:
           - file: executed/00_tour
+          - file: executed/00s_statistics
   - caption: Foundations
     chapters:
       - file: chapters/01_mp
