@@ -53,5 +53,8 @@ sphinx:
     html_css_files: ["lfdbook.css"]
     mathjax_path: mathjax/tex-chtml.js
     html_show_copyright: true
+    # GitHub-style anchors for headings, so that a link such as
+    # [Welch's t-test](00s_statistics.ipynb#welchs-t-test) finds its section on another page.
+    myst_heading_anchors: 3
     suppress_warnings: ["myst.header"]
     nb_merge_streams: true
