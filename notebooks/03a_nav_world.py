@@ -179,7 +179,9 @@ plt.show()
 # keeps deforming that path away from the people and contracting it, while the robot follows it.
 # Both drive the same world and are scored with the same metrics. (A\* + EB drives at the world's
 # speed limit of 1 m/s; the SFM robot's desired speed is 0.6 m/s, close to the thesis' SFM row of
-# Table 3.1, so compare their times to goal with that in mind.)
+# Table 3.1, so compare their times to goal with that in mind.) The success rates are compared
+# with a two-proportion z-test, the path lengths with
+# [Welch's t-test](00s_statistics.ipynb#welchs-t-test) and Hedges' g.
 
 # %%
 random_suite = suites["random_static_1000"][:n_random]

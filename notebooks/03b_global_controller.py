@@ -246,10 +246,11 @@ plt.show()
 # everybody) and the **SFM demonstrator**'s driven path (what the networks try to imitate; on
 # the first `n_reference` scenes, since it has to be simulated).
 #
-# Tests (thesis: "t-test and z-test at 0.95"): Welch's t-test on the per-scene closest
-# distances, intrusion counts and durations (effect: Hedges' $g$, CNP minus FFNN), and the
-# two-proportion z-test on the share of scenes with at least one intimate / personal intrusion
-# and with a plan through a pedestrian (effect: difference of the shares).
+# Tests (thesis: "t-test and z-test at 0.95"): [Welch's
+# t-test](00s_statistics.ipynb#welchs-t-test) on the per-scene closest distances, intrusion
+# counts and durations (effect: Hedges' $g$, CNP minus FFNN), and the two-proportion z-test on
+# the share of scenes with at least one intimate / personal intrusion and with a plan through a
+# pedestrian (effect: difference of the shares).
 
 # %%
 t0 = time.perf_counter()

@@ -164,7 +164,9 @@ view3d.episode_scene(episode, title="the whole pipeline among walking people")
 # `lfdbook.nav.baselines.AStarElasticBands`, re-planned from scratch at every step with the
 # people's current positions. Both run on the same 50 tasks. Per task we measure the closest
 # centre distance to anyone, the number of entries into the intimate (0.5 m) and personal (1 m)
-# zones (the thesis' radii, Figure 3.8) and the time spent inside them.
+# zones (the thesis' radii, Figure 3.8) and the time spent inside them. The tests pair the two
+# controllers task by task: a paired t-test and the
+# [Wilcoxon signed-rank test](00s_statistics.ipynb#wilcoxon-signed-rank-test).
 
 # %%
 # A* + EB is deterministic and runs once; the same tasks for both, so the tests pair them

@@ -22,8 +22,8 @@
 #   an Elastic Band;
 # * see why a failure predictor that watches the local controller's input cannot notice a
 #   wall, and what a geometric reach test adds;
-# * compare controllers on the same tasks with paired tests (exact McNemar on outcomes,
-#   Wilcoxon on distances).
+# * compare controllers on the same tasks with paired tests ([exact
+#   McNemar](00s_statistics.ipynb#mcnemars-test) on outcomes, Wilcoxon on distances).
 #
 # **Prerequisites**: notebooks 3a (the world, the SFM), 3d (failure prediction, the hand-over
 # with a hysteresis) and 3e (the whole pipeline, A\* + Elastic Bands). **Run time** of the

@@ -356,10 +356,11 @@ for name, (holds, evidence) in claims.items():
 # * **Unimodal: everything is close, as in the thesis.** From 0.003 (trajectory GMM) to 0.023
 #   (time-input GMR); the networks 0.010-0.012 (thesis: 0.015-0.017 for all methods).
 # * **Bimodal: CNEP beats the matched CNMP by a factor of six** (0.019 ± 0.002 against
-#   0.121 ± 0.032 over seeds; better on 96 % of the tests, Wilcoxon p = 2e-14, Welch over
-#   seeds p = 0.016). CNMP blends the two modes near their crossings; CNEP's gate routes every
-#   validation trajectory to its mode's expert. This is the thesis' effect, larger than in
-#   its table (0.013 against 0.043).
+#   0.121 ± 0.032 over seeds; better on 96 % of the tests,
+#   [Wilcoxon](00s_statistics.ipynb#wilcoxon-signed-rank-test) p = 2e-14, Welch over seeds p =
+#   0.016). CNMP blends the two modes near their crossings; CNEP's gate routes every validation
+#   trajectory to its mode's expert. This is the thesis' effect, larger than in its table (0.013
+#   against 0.043).
 # * **But CNEP is not the lowest of all methods.** The trajectory GMM is exact on these sets
 #   (see the singular values above), the conditioned ProMP reaches 0.014 on the bimodal set,
 #   and Stable MP 0.014 (bimodal) and 0.024 (multimodal). Stable MP is trained *with the mode

@@ -285,7 +285,8 @@ plt.show()
 #
 # ## Many starts, both spaces, both models
 #
-# The table pools every training seed and start of a model and space. The Wilson intervals
+# The table pools every training seed and start of a model and space. The
+# [Wilson intervals](00s_statistics.ipynb#wilson-intervals)
 # and the McNemar test treat these runs as independent, but they come from a few trained
 # networks (one per seed) conditioned on the same starts: the intervals and p-values are
 # conditional on those networks and say nothing about the spread between training runs. The

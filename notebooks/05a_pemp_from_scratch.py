@@ -286,6 +286,10 @@ for name in cfg["sets"]:
 #   reports (the author's code computed an L2 norm with masking bugs; we do not repeat them);
 # * `unobserved_mse`: over the steps that were *not* observed, the honest measure of
 #   conditioning, since a model could score well on the observed steps by copying them.
+#
+# Below the table, PEMP is tested against each other model one-sided: with the
+# [Wilcoxon signed-rank test](00s_statistics.ipynb#wilcoxon-signed-rank-test) over the test
+# trajectories and with Welch's t-test over the seeds' mean errors.
 
 # %%
 table = px.table_5_1(runs, promps)

@@ -336,10 +336,10 @@ for name in names:
           f"{pooled(name, 'held').mean():13.2f} {pooled(name, 'held_fraction').mean():18.2f}")
 
 # %% [markdown]
-# Does PEMP drive the nail deeper? One-sided Welch t-tests on the mean final depth over all
-# rollouts, and per training seed. A rank test (Mann-Whitney U) is printed beside it: when
-# both models drive the nail home, sub-millimetre differences in where it stops decide every
-# rank, so a tiny rank p-value can sit next to a *lower* mean depth.
+# Does PEMP drive the nail deeper? One-sided [Welch t-tests](00s_statistics.ipynb#welchs-t-test)
+# on the mean final depth over all rollouts, and per training seed. A rank test (Mann-Whitney U)
+# is printed beside it: when both models drive the nail home, sub-millimetre differences in
+# where it stops decide every rank, so a tiny rank p-value can sit next to a *lower* mean depth.
 
 # %%
 tests = {}

@@ -313,11 +313,11 @@ if PROFILE != "smoke":
 #
 # One training run is one draw: the weights' initialisation and the batches depend on the seed.
 # The `full` profile trains both networks on three seeds (the same data and split) and tests
-# whether PEMP's held-out wrist-3 error is lower: a one-sided Welch's t-test on the per-seed
-# means (three against three, so it needs a large effect) and a one-sided Wilcoxon signed-rank
-# test over the four held-out demonstrations, each averaged over the seeds
-# (`lfdbook.evaluation.stats.compare_methods`). The other profiles train one seed, and the test
-# needs more than one.
+# whether PEMP's held-out wrist-3 error is lower: a one-sided [Welch's
+# t-test](00s_statistics.ipynb#welchs-t-test) on the per-seed means (three against three, so it
+# needs a large effect) and a one-sided Wilcoxon signed-rank test over the four held-out
+# demonstrations, each averaged over the seeds (`lfdbook.evaluation.stats.compare_methods`). The
+# other profiles train one seed, and the test needs more than one.
 
 # %%
 per_seed = {kind: [ux.heldout_wrist3_mse(grid[(s, kind)]["pred"], data) for s in train_seeds]

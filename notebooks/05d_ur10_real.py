@@ -298,7 +298,8 @@ for other, t in tests.items():
 # learned the strokes at all. In our `quick` and `full` runs PEMP's error was a small fraction
 # of it on every seed, while CNMP's stayed close to it: with linear time and the same budget,
 # CNMP predicts little more than each recording's mean angle and smooths the strokes away.
-# The two tests compare PEMP with the others: Welch's t-test over
+# The two tests compare PEMP with the others:
+# [Welch's t-test](00s_statistics.ipynb#welchs-t-test) over
 # the per-seed means asks whether the gap is larger than the spread between training seeds,
 # the Wilcoxon signed-rank test over the eight held-out recordings (each averaged over seeds)
 # whether PEMP wins recording by recording. The contextual ProMP is a strong baseline here: the

@@ -382,11 +382,12 @@ plt.show()
 # CNMP and PEMP one per sample (see the model cell), so the comparison is of the two models
 # each with its own sampler, not of the gate alone. Each held-out
 # trajectory gives one paired item (its MSE averaged over the seeds, for each of the two
-# models); the two-sided Wilcoxon signed-rank test asks whether one model is lower on the
-# same trajectories more often and by more than chance would give. The same test is then run
-# for the first-cycle protocol and for PE-CNEP-both against PE-CNEP (does adding $t$ help?).
-# The start-only protocol is left out: there every answer is a guess.
-# With a single seed (`quick`) the test still runs, but it only speaks for that seed.
+# models); the two-sided [Wilcoxon signed-rank
+# test](00s_statistics.ipynb#wilcoxon-signed-rank-test) asks whether one model is lower on the
+# same trajectories more often and by more than chance would give. The same test is then run for
+# the first-cycle protocol and for PE-CNEP-both against PE-CNEP (does adding $t$ help?). The
+# start-only protocol is left out: there every answer is a guess. With a single seed (`quick`)
+# the test still runs, but it only speaks for that seed.
 
 
 # %%

@@ -214,9 +214,10 @@ for gate in ((0.5, 0.5), (0.9, 0.1)):
 # each plan passes the pedestrian nearest to the straight line (`gcnep.passing_side`) and, for
 # the CNEP, which expert won the gate.
 #
-# Tests, paired over the scenes: the Wilcoxon signed-rank test on the closest distances, the
-# exact McNemar test on the through-a-pedestrian indicator (only scenes where exactly one
-# planner goes through count).
+# Tests, paired over the scenes: the [Wilcoxon signed-rank
+# test](00s_statistics.ipynb#wilcoxon-signed-rank-test) on the closest distances, the exact
+# McNemar test on the through-a-pedestrian indicator (only scenes where exactly one planner goes
+# through count).
 
 # %%
 t0 = time.perf_counter()

@@ -272,7 +272,8 @@ for name in suites:
 # ## Is the difference real?
 #
 # A paired test over the tasks: for every task the metric of each arm is averaged over the
-# training seeds, and the Wilcoxon signed-rank test asks whether the per-task differences
+# training seeds, and the [Wilcoxon signed-rank
+# test](00s_statistics.ipynb#wilcoxon-signed-rank-test) asks whether the per-task differences
 # (velocity-aware minus position-only) are centred on zero. The main comparison is the closest
 # distance and the personal-zone entries on the two crossing suites of Figures 3.10 and 3.11
 # pooled; every suite is also tested alone. Collisions are tested where any happened, and the

@@ -476,11 +476,12 @@ plt.show()
 # %% [markdown]
 # The unit of the main test is the *training run*: each (set, seed) pair gives one mean
 # held-out error per model, so a comparison has (number of sets) × (number of seeds) pairs, and
-# Wilcoxon's signed-rank test, two-sided, asks whether one model's runs are systematically
-# worse than the other's. That counts the variation between trainings, which is what the
-# question is about. The test-level version (each set's 60 held-out tests, errors averaged
-# over seeds: 300 pairs) is printed beside it; it ignores that variation and gives smaller
-# p-values. The main comparison is rule 2's fine-tuned model against the oracle.
+# [Wilcoxon's signed-rank test](00s_statistics.ipynb#wilcoxon-signed-rank-test), two-sided, asks
+# whether one model's runs are systematically worse than the other's. That counts the variation
+# between trainings, which is what the question is about. The test-level version (each set's 60
+# held-out tests, errors averaged over seeds: 300 pairs) is printed beside it; it ignores that
+# variation and gives smaller p-values. The main comparison is rule 2's fine-tuned model against
+# the oracle.
 
 # %%
 def paired(a_name, b_name):

@@ -24,7 +24,8 @@
 # * decide, with a test over training seeds, whether the coefficients found beat the author's.
 #
 # **Before this**: notebooks 04a (the CNEP and its loss) and 04b (the via-point protocol and
-# Table 4.1). Concepts: validation vs test split, Welch's t-test.
+# Table 4.1). Concepts: validation vs test split,
+# [Welch's t-test](00s_statistics.ipynb#welchs-t-test).
 #
 # **Time**: `quick` 94 s on 2 cores, otherwise idle (16 trials of 800 iterations, one seed);
 # `full` 51 minutes here with other jobs on the cores (40 trials of 4,000 iterations, then
