@@ -208,6 +208,9 @@ print(f"the same errors, unpaired: Welch p = {p_unpaired:.3f}")
 assert p_unpaired > res.pvalue
 
 # %% [markdown]
+# Read unpaired, the same sixteen errors are not significant: the spread between the tests
+# hides the difference that the pairing reveals. Pair whenever the experiment was paired.
+#
 # ## McNemar's test
 #
 # **Question**: two methods each either succeed or fail on the same $n$ tasks; does one
