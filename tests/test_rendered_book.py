@@ -73,6 +73,17 @@ def _chromium() -> str | None:
         "chromium-browser")
 
 
+def _browser():
+    """Chromium's path and Playwright's sync API; skips (or fails under
+    ``LFDBOOK_REQUIRE_BROWSER=1``) where either is missing."""
+    chromium = _chromium()
+    if chromium is None:
+        if os.environ.get("LFDBOOK_REQUIRE_BROWSER") == "1":
+            pytest.fail("LFDBOOK_REQUIRE_BROWSER=1 but Chromium is not installed")
+        pytest.skip("Chromium not found (apt-get install chromium; .ci/run does this)")
+    return chromium, pytest.importorskip("playwright.sync_api", reason="playwright not installed")
+
+
 def _distinct_colours(img: np.ndarray) -> int:
     q = (img[..., :3] // 8).astype(np.int32)  # 32 levels per channel
     return len(np.unique(q[..., 0] * 1024 + q[..., 1] * 32 + q[..., 2]))
@@ -80,12 +91,7 @@ def _distinct_colours(img: np.ndarray) -> int:
 
 @pytest.mark.browser
 def test_tour_page_and_its_3d_scene_render_in_chromium(smoke_book):
-    chromium = _chromium()
-    if chromium is None:
-        if os.environ.get("LFDBOOK_REQUIRE_BROWSER") == "1":
-            pytest.fail("LFDBOOK_REQUIRE_BROWSER=1 but Chromium is not installed")
-        pytest.skip("Chromium not found (apt-get install chromium; .ci/run does this)")
-    playwright = pytest.importorskip("playwright.sync_api", reason="playwright not installed")
+    chromium, playwright = _browser()
     from PIL import Image
 
     SCREENSHOTS.mkdir(parents=True, exist_ok=True)
@@ -138,12 +144,7 @@ def test_report_claims_table_shows_its_status_column_at_1280_px(smoke_book):
     Screenshots: ``build/screenshots/report_claims.png`` (the window) and
     ``build/screenshots/report_claims_table.png`` (the table).
     """
-    chromium = _chromium()
-    if chromium is None:
-        if os.environ.get("LFDBOOK_REQUIRE_BROWSER") == "1":
-            pytest.fail("LFDBOOK_REQUIRE_BROWSER=1 but Chromium is not installed")
-        pytest.skip("Chromium not found (apt-get install chromium; .ci/run does this)")
-    playwright = pytest.importorskip("playwright.sync_api", reason="playwright not installed")
+    chromium, playwright = _browser()
 
     SCREENSHOTS.mkdir(parents=True, exist_ok=True)
     with playwright.sync_playwright() as p:
