@@ -421,8 +421,8 @@ print(f"ATG over the {len(paired)} tests all three solved: "
       + ", ".join(f"{k} {v:.1f} s" for k, v in atg_paired.items()))
 print("time within 2 m of the person: " + ", ".join(f"{k} {v:.1f} s" for k, v in near_time.items()))
 if PROFILE != "smoke":
-    # both learned controllers are slower than SFM (quick, SEED = 0 / 1 / 2: CNP-sim by 8.3 /
-    # 2.7 / 5.6 s, CNP-SCAND-like by 6.1 / 11.6 / 9.4 s)
+    # both learned controllers are slower than SFM (quick, SEED = 1 / 2: CNP-sim by 2.7 / 5.6 s,
+    # CNP-SCAND-like by 11.6 / 9.4 s; an earlier book run with SEED = 0: 8.3 and 6.1 s)
     assert atg["CNP-sim"] > atg["SFM"] + 1, atg
     assert atg["CNP-SCAND-like"] > atg["SFM"] + 1, atg
     # the human-like demonstrations: more time spent near the person, more personal-zone entries

@@ -469,9 +469,10 @@ for method, r in shown.items():
 # whether one misses a threshold. The smoke profile trains for a few dozen iterations only,
 # so there the claim is not expected to hold. The quick profile trains one seed for half the
 # full profile's iterations; a joint-space CNEP trained that briefly may still clip the box or
-# end short of the button, so there the notebook asserts the part of the claim that held for
-# `SEED` = 0, 1 and 2: the whole claim in Cartesian space, and in joint space that CNMP
-# collides significantly more often than CNEP. The `full` profile asserts the whole claim.
+# end short of the button, so there the notebook asserts the part of the claim that held in
+# every recorded `quick` run (the seed-robustness table of the reproduction report): the whole
+# claim in Cartesian space, and in joint space that CNMP collides significantly more often.
+# The `full` profile asserts the whole claim.
 
 # %%
 claim = bo.claim_holds(summary)

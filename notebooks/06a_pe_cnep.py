@@ -462,7 +462,7 @@ if PROFILE != "smoke":
     assert all(rhythm_wins.values()), rhythm_wins
     # the verdict: under `full` the best other model (PEMP) is significantly better than the
     # better PE-CNEP; under `quick` (one seed, half the training) that PE-CNEP at least does not
-    # beat it, which held for SEED = 0, 1 and 2
+    # beat it, which held in every recorded quick run (results/robustness.json)
     assert (hurt if PROFILE == "full" else not helped), verdict
 
 # %% [markdown]

@@ -666,7 +666,8 @@ print(f"check: the two-expert CNEP's gate routes by side (> 0.5) in every seed: 
 print("check: trained on start and goal only, the CNEP is no better than the CNP (through "
       f"rates not significantly different, or within 0.05): {ep_same}")
 if PROFILE != "smoke":
-    # what held for SEED = 0, 1 and 2 under `quick`: the CNP averages the modes, and the CNEP
+    # what held in every recorded quick run (results/robustness.json): the CNP averages the
+    # modes, and the CNEP
     # keeps a significantly larger closest distance to the pedestrians
     assert cnp_rate >= 0.5 * line_rate and cnep_farther, (cnp_rate, line_rate, p_closest)
 if PROFILE == "full":

@@ -432,7 +432,8 @@ for a in arms[1:]:
               for b in ("CNP-position", a)}
     print(f"collisions over all suites and seeds: {n_coll}")
 if PROFILE != "smoke":
-    # held for SEED = 0, 1 and 2 under `quick`: both velocity inputs predict the demonstrator
+    # held in every recorded quick run (results/robustness.json): both velocity inputs
+    # predict the demonstrator
     # better on held-out runs (the premise); the crossing verdicts vary from seed to seed there
     assert all(t.mean_diff < 0 and t.significant() for t in rmse_tests.values()), rmse_tests
 if PROFILE == "full":

@@ -620,7 +620,7 @@ print("So: " + ("starting from K = 8 and pruning by win share and merging costs 
                 "on these runs the pruning rules do not give both a reliable mode count and "
                 "oracle accuracy; see the checks above for which part fails."))
 if PROFILE != "smoke":
-    # held for SEED = 0, 1 and 2 under `quick` (one seed, five runs of K = 8): the win shares
+    # held in every recorded quick run (one seed, five runs of K = 8 each): the win shares
     # follow the number of modes, and pruning with the fine-tune costs no significant accuracy
     # against the oracle; with five runs the recovery tests have too little power to assert
     assert trend["win_perplexity"][0] > 0, trend["win_perplexity"]

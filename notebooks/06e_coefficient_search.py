@@ -210,7 +210,7 @@ caveat = "" if len(seeds) > 1 else " (one seed: the Wilcoxon test over tests alo
 print(f"verdict ({PROFILE}, {len(seeds)} seed(s)): {verdict}{caveat}")
 assert not (helped and hurt)
 if PROFILE != "smoke":
-    # the study's answer, under `quick` (held for SEED = 0, 1 and 2) and `full`: the searched
+    # the study's answer, under `quick` (every recorded run) and `full`: the searched
     # coefficients do not beat the author's on the test set
     assert not helped, verdict
 
