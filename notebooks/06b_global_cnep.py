@@ -667,8 +667,7 @@ print("check: trained on start and goal only, the CNEP is no better than the CNP
       f"rates not significantly different, or within 0.05): {ep_same}")
 if PROFILE != "smoke":
     # what held in every recorded quick run (results/robustness.json): the CNP averages the
-    # modes, and the CNEP
-    # keeps a significantly larger closest distance to the pedestrians
+    # modes, and the CNEP keeps a significantly larger closest distance to the pedestrians
     assert cnp_rate >= 0.5 * line_rate and cnep_farther, (cnp_rate, line_rate, p_closest)
 if PROFILE == "full":
     # the verdict of record: the four-expert CNEP helped (every seed, against both the CNP and
