@@ -85,12 +85,19 @@ def test_bad_arguments_are_refused(tmp_path, fake_execute):
         run_robustness([-1], path=None, build_dir=tmp_path)
 
 
-def test_every_notebook_passes_its_quick_run_for_seeds_0_1_2():
+def test_every_notebook_passes_its_quick_run_for_every_recorded_seed():
+    """Every notebook has a passing quick run for every seed the record holds (at least 1 and 2).
+
+    Seed 0 is what ``make book`` runs; ``make robustness`` (``--from-book`` after a ``make
+    book``) records it, and from then on this test asks it of every notebook too.
+    """
     runs = load_robustness()
     assert runs, "results/robustness.json is missing: run `make robustness`"
+    seeds = {r.seed for r in runs}
+    assert {1, 2} <= seeds, seeds
     recorded = {(r.notebook, r.seed): r for r in runs}
     notebooks = [s.stem for s in harness.discover_notebooks()]
-    missing = [(n, s) for n in notebooks for s in SEEDS if (n, s) not in recorded]
+    missing = [(n, s) for n in notebooks for s in sorted(seeds) if (n, s) not in recorded]
     assert not missing, f"no quick run recorded for {missing}"
     failed = [f"{r.notebook} seed {r.seed}: {r.error}" for r in runs if not r.passed]
     assert not failed, "\n".join(failed)
