@@ -14,6 +14,20 @@
 # %% [markdown]
 # # A tour: from demonstrations to a moving robot
 #
+# :::{admonition} In this notebook
+# :class: tip
+# **Learning objectives**: after it you can
+# * generate noisy one-dimensional demonstrations and fit a ProMP to them;
+# * read a ProMP's prior band and condition it on a via point;
+# * hand a conditioned trajectory to a simulated MuJoCo arm and measure how well it is tracked;
+# * choose a notebook's `PROFILE` (`smoke`, `quick`, `full`) and say what each one runs.
+#
+# **Prerequisites**: none. Concepts: NumPy arrays, a Gaussian distribution (mean and variance).
+#
+# **Time**: `quick` under half a minute (9 s), measured with two notebooks running at once on 2
+# cores.
+# :::
+#
 # *Learning from demonstration* (LfD) turns a handful of recorded motions into a model that can
 # produce new ones: start somewhere else, pass through a point the demonstrator never visited,
 # react to what the robot sees. A **movement primitive** is such a model for one skill. This book
@@ -200,11 +214,11 @@ display(scene)  # shown through its HTML representation: an <iframe> holding the
 #
 # ## Exercises
 #
-# 1. Move the via point to $y^* = 0.8$ m, far above every demonstration. What happens to the
-#    conditioned band, and to the arm's tracking error? Why?
-# 2. Refit with `n_weights = 4` and with `n_weights = 30`. Which one over-fits the noise, and how
-#    can you see it in the prior band?
-# 3. Condition on two via points (call `condition_position` twice) and check that the band
+# 1. **explore** Move the via point to $y^* = 0.8$ m, far above every demonstration. What happens to
+#    the conditioned band, and to the arm's tracking error? Why?
+# 2. **check** Refit with `n_weights = 4` and with `n_weights = 30`. Which one over-fits the noise,
+#    and how can you see it in the prior band?
+# 3. **check** Condition on two via points (call `condition_position` twice) and check that the band
 #    pinches at both.
-# 4. Add half of the demonstrations with a *negative* bump (passing under the obstacle) and refit.
-#    Where does the ProMP mean go, and would a robot following it be safe?
+# 4. **explore** Add half of the demonstrations with a *negative* bump (passing under the obstacle)
+#    and refit. Where does the ProMP mean go, and would a robot following it be safe?

@@ -16,7 +16,7 @@
 #
 # :::{admonition} In this notebook
 # :class: tip
-# **You will be able to**
+# **Learning objectives**: after it you can
 # * choose between an unpaired test (Welch's t-test) and a paired one (Wilcoxon signed-rank,
 #   McNemar) from how an experiment was run;
 # * compute Welch's statistic, the Wilcoxon signed-rank statistic and McNemar's exact p-value
@@ -26,11 +26,11 @@
 # * report an effect size (Hedges' g) next to a p-value, and correct a table of p-values for
 #   multiple comparisons (Bonferroni, Holm).
 #
-# **Before this**: the tour (00). Concepts: mean, standard deviation, a p-value as the
+# **Prerequisites**: the tour (00). Concepts: mean, standard deviation, a p-value as the
 # probability, under a null hypothesis, of a result at least as extreme as the one observed.
 #
-# **Time**: `quick` 17 s on 2 cores with another job using both of them (`smoke` 17 s as
-# well: most of it is starting the kernel). Nothing is trained.
+# **Time**: `quick` under half a minute (17 s), measured on 2 cores with another job using
+# both of them (`smoke` 17 s as well: most of it is starting the kernel). Nothing is trained.
 # :::
 #
 # Every chapter of the book ends in a comparison: a CNP against a feed-forward network, CNEP

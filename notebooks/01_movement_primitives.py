@@ -14,6 +14,21 @@
 # %% [markdown]
 # # Movement primitives: DMP, ProMP and GMM-GMR
 #
+# :::{admonition} In this notebook
+# :class: tip
+# **Learning objectives**: after it you can
+# * fit a DMP to one demonstration and explain why it reaches its goal whatever its weights;
+# * fit a ProMP to many demonstrations and condition it on via points by Gaussian conditioning;
+# * fit GMM-GMR and read the regression $\mathbb E[y \mid t]$ and the density $p(y \mid t)$ off it;
+# * show on a bimodal set that a model with one Gaussian per time step averages the modes.
+#
+# **Prerequisites**: the tour ([00](00_tour.ipynb)). Concepts: basis-function regression,
+# conditioning a multivariate Gaussian, a Gaussian mixture.
+#
+# **Time**: `quick` under half a minute (22 s), measured with two notebooks running at once on 2
+# cores.
+# :::
+#
 # A **movement primitive** turns demonstrations of one skill into a model that can produce new
 # executions of it: reach a different goal, start somewhere else, pass through a via point. The
 # neural primitives of this book (CNMP, CNEP, PEMP) are measured against three classical ones,
@@ -631,14 +646,14 @@ if PROFILE != "smoke":
 #
 # ## Exercises
 #
-# 1. Refit the DMP with `n_weights_per_dim=5` and `50`. How does the imitation error change, and
-#    does the DMP still reach its goal in both cases? Why?
-# 2. Condition the unimodal ProMP on a second via point at $t = 1$ (call `condition_position` on
-#    the conditioned ProMP). What happens to the band everywhere, and why are two points enough
-#    for this toy?
-# 3. Put the unimodal via point at $y^* = 2$, far above every demonstration. Is the conditioned
-#    ProMP still a plausible reach? What does its band claim?
-# 4. Fit GMM-GMR to the bimodal set with 2, 4 and 20 components. For which $K$ does
+# 1. **check** Refit the DMP with `n_weights_per_dim=5` and `50`. How does the imitation error
+#    change, and does the DMP still reach its goal in both cases? Why?
+# 2. **explore** Condition the unimodal ProMP on a second via point at $t = 1$ (call
+#    `condition_position` on the conditioned ProMP). What happens to the band everywhere, and why
+#    are two points enough for this toy?
+# 3. **explore** Put the unimodal via point at $y^* = 2$, far above every demonstration. Is the
+#    conditioned ProMP still a plausible reach? What does its band claim?
+# 4. **check** Fit GMM-GMR to the bimodal set with 2, 4 and 20 components. For which $K$ does
 #    $p(y \mid t = 0.25)$ have two peaks, and does the GMR *mean* ever leave the valley?
-# 5. Repeat the via-point experiment at $t = 0.5$, where both modes pass through 0. What do the
-#    ProMP and the trajectory mixture answer, and what should a good multimodal model answer?
+# 5. **explore** Repeat the via-point experiment at $t = 0.5$, where both modes pass through 0. What
+#    do the ProMP and the trajectory mixture answer, and what should a good multimodal model answer?

@@ -14,6 +14,21 @@
 # %% [markdown]
 # # A Conditional Neural Process from scratch
 #
+# :::{admonition} In this notebook
+# :class: tip
+# **Learning objectives**: after it you can
+# * build a CNP's encoder, masked mean and query network by hand and train it on the Gaussian
+#   negative log-likelihood;
+# * check a hand-built network against `lfdbook.models.cnp.CNMP`, weight for weight;
+# * condition a trained CNMP on a few points and read off a trajectory with its uncertainty;
+# * force an executed motion through a via point with a PID controller.
+#
+# **Prerequisites**: [01](01_movement_primitives.ipynb) (movement primitives, via points). Concepts:
+# a multi-layer perceptron in PyTorch, gradient descent, the log-likelihood of a Gaussian.
+#
+# **Time**: `quick` about 3.5 minutes, measured with two notebooks running at once on 2 cores.
+# :::
+#
 # Every model in this book — the navigation controllers of Chapter 3, CNEP in Chapter 4, PEMP in
 # Chapter 5 — is a variation of one network: the **Conditional Neural Process** (CNP), called a
 # Conditional Neural *Movement Primitive* (CNMP) when its input is time. This notebook builds it
@@ -381,14 +396,15 @@ if PROFILE != "smoke":
 #
 # ## Exercises
 #
-# 1. Remove the `1e-4` floor from the softplus and train with a learning rate of `1e-2`. What
-#    happens to the loss, and why does the floor prevent it?
-# 2. Replace the masked mean by a masked *sum*. Which figure above changes, and why is the mean
-#    the better choice when the number of observations varies?
-# 3. Condition on a point far outside the demonstrations (e.g. $y^* = 3$ at $t^* = 0.25$).
+# 1. **explore** Remove the `1e-4` floor from the softplus and train with a learning rate of `1e-2`.
+#    What happens to the loss, and why does the floor prevent it?
+# 2. **check** Replace the masked mean by a masked *sum*. Which figure above changes, and why is the
+#    mean the better choice when the number of observations varies?
+# 3. **check** Condition on a point far outside the demonstrations (e.g. $y^* = 3$ at $t^* = 0.25$).
 #    Compare the predicted σ there with the σ at a typical point: does the model know it is
 #    extrapolating?
-# 4. Give the encoder only $y_j$ (no $t_j$). Can the model still tell *where* in time an
+# 4. **check** Give the encoder only $y_j$ (no $t_j$). Can the model still tell *where* in time an
 #    observation lies? Test it with the 1-point panel.
-# 5. Train the bimodal CNEP with `run_bimodal("CNEP", ..., shared_times=False)` and look at which
-#    expert answers the 2-point tests. Then try `phase="linear"`: how many iterations does it need?
+# 5. **explore** Train the bimodal CNEP with `run_bimodal("CNEP", ..., shared_times=False)` and look
+#    at which expert answers the 2-point tests. Then try `phase="linear"`: how many iterations does
+#    it need?

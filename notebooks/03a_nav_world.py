@@ -14,6 +14,23 @@
 # %% [markdown]
 # # The social-navigation world
 #
+# :::{admonition} In this notebook
+# :class: tip
+# **Learning objectives**: after it you can
+# * run the social-navigation world through the Gymnasium interface and read its observation;
+# * say which forces of the Social Force Model move the pedestrians and the SFM robot;
+# * compute the chapter's metrics (success, closest distance, zone intrusions, speed changes) for an
+#   episode;
+# * compare the SFM controller with A\* + Elastic Bands on random scenes, with a significance test;
+# * generate the simulated SFM and the SCAND-like demonstrations.
+#
+# **Prerequisites**: the tour ([00](00_tour.ipynb)) and the statistics primer
+# ([00s](00s_statistics.ipynb)). Concepts: a holonomic robot, forces integrated step by step,
+# Gymnasium's `reset`/`step`.
+#
+# **Time**: `quick` about 4 minutes, measured with two notebooks running at once on 2 cores.
+# :::
+#
 # Chapter 3 of the thesis teaches a mobile robot to move among people the way people do, from
 # demonstrations. The thesis ran its experiments in CoppeliaSim with a Robotino robot. This book
 # replaces that simulator by a small, seeded 2-D world that runs anywhere in milliseconds:
@@ -340,11 +357,11 @@ scene
 #
 # ## Exercises
 #
-# 1. Set `peds_react_to_robot=False` in `SocialNavEnv` and rerun the head-on encounter. What
-#    happens to the closest distance, and why is that the harder test for a robot?
-# 2. Compute the personal-zone intrusions of the 1000 random runs with `zones=metrics.HALL_ZONES`.
-#    Which controller's ranking changes, if any?
-# 3. Raise the A\* inflation margin (`AStarElasticBands(world, inflation=0.5)`). How do success,
-#    path length and closest distance trade off?
-# 4. The SFM robot slows down near people too. Which term of the model does that, and why does
-#    the SCAND-like driver still differ from it in the number of speed changes?
+# 1. **explore** Set `peds_react_to_robot=False` in `SocialNavEnv` and rerun the head-on encounter.
+#    What happens to the closest distance, and why is that the harder test for a robot?
+# 2. **check** Compute the personal-zone intrusions of the 1000 random runs with
+#    `zones=metrics.HALL_ZONES`. Which controller's ranking changes, if any?
+# 3. **explore** Raise the A\* inflation margin (`AStarElasticBands(world, inflation=0.5)`). How do
+#    success, path length and closest distance trade off?
+# 4. **check** The SFM robot slows down near people too. Which term of the model does that, and why
+#    does the SCAND-like driver still differ from it in the number of speed changes?

@@ -14,6 +14,22 @@
 # %% [markdown]
 # # The Data-Driven Global Controller
 #
+# :::{admonition} In this notebook
+# :class: tip
+# **Learning objectives**: after it you can
+# * turn navigation demonstrations into a training set whose task parameter $\gamma$ holds the
+#   start, the goal and the pedestrians;
+# * train a global CNP and a feed-forward network on it and draw a plan with its band;
+# * score plans on 1000 static scenes with the social metrics and test the differences (Welch's
+#   t-test);
+# * test a proposed explanation of a result (mode averaging) with a targeted check.
+#
+# **Prerequisites**: [02](02_cnp_from_scratch.ipynb) (the CNP), [03a](03a_nav_world.ipynb) (the
+# world, the metrics, the demonstrations), [00s](00s_statistics.ipynb) (Welch's t-test).
+#
+# **Time**: `quick` about 9 minutes, measured with two notebooks running at once on 2 cores.
+# :::
+#
 # The navigation system of thesis Chapter 3 plans in two layers. The upper one, the
 # **Data-Driven Global Controller** (Section 3.2.1), is a CNP over time: it reads the scene,
 # that is the robot's start, its goal and where the pedestrians stand, and returns a Gaussian
@@ -676,15 +692,18 @@ if PROFILE == "full":
 #
 # ## Exercises
 #
-# 1. Give the context the pedestrians' velocities (`include_ped_velocity=True` in
+# 1. **check** Give the context the pedestrians' velocities (`include_ped_velocity=True` in
 #    `global_dataset`) and train only on the demonstrations whose pedestrians all stand. Which
 #    helps the static test scenes more?
-# 2. Normalise the targets per dimension (`lfdbook.data.demonstrations.Normaliser`) so that the
-#    lateral swerve weighs as much in the loss as the along-track progress. Do the plans bend more?
-# 3. Let the planner pick a side: condition the CNP on a via-point 1.2 m left or right of the
-#    nearest pedestrian (as in check 1), chosen opposite to the pedestrian's offset. How do the
-#    closest distances and the through-pedestrian rate change?
-# 4. Replace the CNP by a CNEP (Chapter 4) with two experts: does its gate separate left and
-#    right passes, and does its best expert avoid the pedestrians better?
-# 5. The time axis put on a plan assumes a constant 0.6 m/s. Time the plans with the SFM
+# 2. **explore** Normalise the targets per dimension (`lfdbook.data.demonstrations.Normaliser`) so
+#    that the lateral swerve weighs as much in the loss as the along-track progress. Do the plans
+#    bend more?
+# 3. **explore** Let the planner pick a side: condition the CNP on a via-point 1.2 m left or right
+#    of the nearest pedestrian (as in check 1), chosen opposite to the pedestrian's offset. How do
+#    the closest distances and the through-pedestrian rate change?
+# 4. **explore** Replace the CNP by a CNEP (Chapter 4) with two experts: does its gate separate left
+#    and right passes, and does its best expert avoid the pedestrians better?
+#    [Notebook 06b](06b_global_cnep.ipynb) does this, on demonstrations built so that the passing
+#    side is a coin flip.
+# 5. **explore** The time axis put on a plan assumes a constant 0.6 m/s. Time the plans with the SFM
 #    demonstrator's own speed profile instead and recompute the durations.

@@ -14,6 +14,22 @@
 # %% [markdown]
 # # The Data-Driven Local Controller
 #
+# :::{admonition} In this notebook
+# :class: tip
+# **Learning objectives**: after it you can
+# * build the local controller's rows $[d_{goal}, d_{ped}, \text{mask}]$ and velocity targets from
+#   demonstrations;
+# * train a local CNP on simulated and on SCAND-like data and draw the velocities it commands around
+#   a person;
+# * measure success, collision and intrusion rates on the evasive-manoeuvre suites;
+# * reproduce Table 3.1 and the data-size study of Table 3.2.
+#
+# **Prerequisites**: [02](02_cnp_from_scratch.ipynb), [03a](03a_nav_world.ipynb) and
+# [03b](03b_global_controller.ipynb). Concepts: velocity control, robot-centred coordinates.
+#
+# **Time**: `quick` about 8.5 minutes, measured with two notebooks running at once on 2 cores.
+# :::
+#
 # The global controller of the thesis plans a whole path; the **local controller** (thesis
 # Section 3.2.2) turns the moment's situation into a velocity command, ten times a second. It
 # is a Conditional Neural Process whose input is where the current goal is, relative to the
@@ -589,10 +605,17 @@ print(f"notebook ran in {time.perf_counter() - notebook_start:.0f} s")
 #
 # ## Exercises
 #
-# 1. Train the local CNP with `include_ped_velocity=True` rows (change `rows_of` in a copy) and
-#    compare the SCAND-like CNP's collisions: is the missing velocity the reason it fails?
-# 2. Use `goal_horizon=2.0` (a via point two seconds ahead on the demonstrated path) and feed
-#    the task's goal at test time. What happens to the evasive manoeuvres, and why?
-# 3. Condition the pooled CNP on 20 rows of one slow SCAND-like clip instead of the goal
+# 1. **explore** Train the local CNP with `include_ped_velocity=True` rows (change `rows_of` in a
+#    copy) and compare the SCAND-like CNP's collisions: is the missing velocity the reason it fails?
+#    `lc.train_local_cnp` trains only the five-column rows; build the velocity rows with
+#    `velocity_rows_of` and train them with `train_velocity_cnp` of
+#    `lfdbook.chapters.local_velocity`, as [notebook 06c](06c_local_velocity.ipynb) does, which
+#    answers the question for the simulated demonstrations.
+# 2. **explore** Use `goal_horizon=2.0` (a via point two seconds ahead on the demonstrated path) and
+#    feed the task's goal at test time. What happens to the evasive manoeuvres, and why?
+# 3. **check** Condition the pooled CNP on 20 rows of one slow SCAND-like clip instead of the goal
 #    observation. Does its speed change? What does that say about what the latent carries?
-# 4. Give the CNP the two nearest pedestrians (`k_peds=2`) and rerun the crowd suite.
+# 4. **explore** Give the CNP the two nearest pedestrians (`k_peds=2`) and rerun the crowd suite.
+#    `lc.train_local_cnp` accepts only rows with one pedestrian slot: copy it and
+#    `lc.build_local_cnp` with `d_gamma` set to the wider row's number of columns, and give the
+#    controller that row at run time.

@@ -14,6 +14,21 @@
 # %% [markdown]
 # # Failure prediction: knowing when the learned controller is guessing
 #
+# :::{admonition} In this notebook
+# :class: tip
+# **Learning objectives**: after it you can
+# * say which input rows a failure predictor should flag, from where the training data ends;
+# * train a Random Network Distillation and a GAN detector on the local controller's rows;
+# * measure how well a detector separates novel rows from ordinary ones (ROC AUC, false alarms at a
+#   threshold);
+# * hand control to a fallback controller with a hysteresis and count the hand-overs.
+#
+# **Prerequisites**: [03a](03a_nav_world.ipynb) and [03c](03c_local_controller.ipynb) (the local
+# controller). Concepts: a ROC curve, a GAN's discriminator.
+#
+# **Time**: `quick` about 3.5 minutes, measured with two notebooks running at once on 2 cores.
+# :::
+#
 # A CNP trained on demonstrations answers every query, also those far from anything it was shown,
 # and there its velocity command is an extrapolation nobody checked. Thesis Sections 3.2.3 and
 # 3.2.4 put a watchman next to the Data-Driven Local Controller: a **Failure Prediction Module**
@@ -575,12 +590,14 @@ if PROFILE == "full":
 #
 # ## Exercises
 #
-# 1. Train the RND with `inputs="raw"` and 10 times the iterations (`rnd.fit(rows, ...)`).
-#    Does the close-pedestrian AUC improve, and what does the score map show?
-# 2. Change `out_dim` of the RND to 8 and to 512. How do the threshold, the AUCs and the batch-1
-#    time change?
-# 3. Set `hold_steps=1` in the hysteresis and rerun the cluttered scene. Count the hand-overs.
-# 4. The false alarms of the threshold are correlated in time. Measure, on held-out
+# 1. **explore** Train the RND with `inputs="raw"` and 10 times the iterations (`rnd.fit(rows,
+#    ...)`). Does the close-pedestrian AUC improve, and what does the score map show?
+# 2. **explore** Change `out_dim` of the RND to 8 and to 512. How do the threshold, the AUCs and the
+#    batch-1 time change?
+# 3. **check** Set `hold_steps=1` in the hysteresis and rerun the cluttered scene. Count the
+#    hand-overs.
+# 4. **explore** The false alarms of the threshold are correlated in time. Measure, on held-out
 #    demonstrations run through a `SafeController` with the SFM as primary, how many seconds
 #    per minute the fallback drives in ordinary scenes.
-# 5. Give the GAN polar inputs (`build_detector("gan", inputs="polar")`). Is it more stable?
+# 5. **explore** Give the GAN polar inputs (`build_detector("gan", inputs="polar")`). Is it more
+#    stable?

@@ -14,6 +14,23 @@
 # %% [markdown]
 # # The whole navigation system
 #
+# :::{admonition} In this notebook
+# :class: tip
+# **Learning objectives**: after it you can
+# * wire a global controller, via points, a local controller and a failure predictor into one
+#   navigation controller;
+# * run that pipeline against A\* + Elastic Bands among walking people (Figure 3.13);
+# * compare the pipeline without failure prediction, with the GAN and with RND in cluttered scenes
+#   (Figure 3.15), with paired tests;
+# * say which part of the pipeline a metric's difference comes from.
+#
+# **Prerequisites**: [03a](03a_nav_world.ipynb) to [03d](03d_failure_prediction.ipynb), whose
+# trained modules this notebook reuses; [00s](00s_statistics.ipynb) (the Wilcoxon signed-rank test).
+#
+# **Time**: `quick` about 2 minutes with the modules of 03b-03d already trained, measured with two
+# notebooks running at once on 2 cores.
+# :::
+#
 # The three notebooks before this one built the parts of thesis Section 3 one at a time: the
 # global CNP that draws a path through a scene (3b), the local CNP that turns the next point of
 # that path and the nearest person into a velocity (3c), and the detectors that notice when the
@@ -425,14 +442,15 @@ if PROFILE == "full":
 #
 # ## Exercises
 #
-# 1. Set the hysteresis' switch-back level equal to the threshold (no hysteresis) and count the
-#    hand-overs per test in the cluttered suite. What does chattering do to the path?
-# 2. Halve and double `via_spacing`. Which metric of Figure 3.13 is most sensitive, and why?
-# 3. Replace the global CNP by a straight line (a planner whose `plan` returns the segment from
-#    start to goal). How much of the pipeline's distance from people comes from the global
-#    controller, and how much from the local one?
-# 4. Make the pedestrians ignore the robot (`SocialNavEnv(peds_react_to_robot=False)`) and rerun
-#    Figure 3.13. Which method suffers more?
+# 1. **check** Set the hysteresis' switch-back level equal to the threshold (no hysteresis) and
+#    count the hand-overs per test in the cluttered suite. What does chattering do to the path?
+# 2. **explore** Halve and double `via_spacing`. Which metric of Figure 3.13 is most sensitive, and
+#    why?
+# 3. **explore** Replace the global CNP by a straight line (a planner whose `plan` returns the
+#    segment from start to goal). How much of the pipeline's distance from people comes from the
+#    global controller, and how much from the local one?
+# 4. **check** Make the pedestrians ignore the robot (`SocialNavEnv(peds_react_to_robot=False)`) and
+#    rerun Figure 3.13. Which method suffers more?
 
 # %%
 print(f"notebook wall time {time.perf_counter() - t_start:.1f} s ({lfdbook.__version__})")

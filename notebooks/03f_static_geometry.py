@@ -14,8 +14,9 @@
 # %% [markdown]
 # # Walls and doorways
 #
-# **Learning objectives**
-#
+# :::{admonition} In this notebook
+# :class: tip
+# **Learning objectives**: after it you can
 # * measure how close a disc-shaped robot comes to wall segments and circular obstacles, and
 #   use that one distance in a planner, a via-point check and a hand-over rule;
 # * put walls into A\* (an occupancy grid grown by the robot's radius) and into the repulsion of
@@ -26,9 +27,11 @@
 #   McNemar](00s_statistics.ipynb#mcnemars-test) on outcomes, Wilcoxon on distances).
 #
 # **Prerequisites**: notebooks 3a (the world, the SFM), 3d (failure prediction, the hand-over
-# with a hysteresis) and 3e (the whole pipeline, A\* + Elastic Bands). **Run time** of the
-# `quick` profile on the book's 2-core machine, with the modules of 3e already trained: 139 s
-# (measured on an otherwise idle machine).
+# with a hysteresis) and 3e (the whole pipeline, A\* + Elastic Bands).
+#
+# **Time**: `quick` about 2.5 minutes (139 s) with the modules of 3e already trained, measured on
+# an otherwise idle 2-core machine.
+# :::
 #
 # The thesis' scenes hold people and nothing else, so none of its controllers ever had to keep
 # off a wall. The world of this book has wall segments and circular obstacles, and a reader who

@@ -14,6 +14,22 @@
 # %% [markdown]
 # # CNEP from scratch: a gate and several experts
 #
+# :::{admonition} In this notebook
+# :class: tip
+# **Learning objectives**: after it you can
+# * explain with a two-line computation why one Gaussian per query averages two modes;
+# * build CNEP's gate and batched experts by hand and check them against `lfdbook.models.cnep.CNEP`;
+# * evaluate the three loss terms (reconstruction, batch entropy, individual entropy) on hand-made
+#   gates and check them against values worked on paper;
+# * train a CNEP on a bimodal set, watch its gate split the modes, and see what goes wrong without
+#   the entropy terms.
+#
+# **Prerequisites**: [01](01_movement_primitives.ipynb) (mode averaging) and
+# [02](02_cnp_from_scratch.ipynb) (the CNP and its inputs). Concepts: softmax, entropy.
+#
+# **Time**: `quick` about 3 minutes, measured with two notebooks running at once on 2 cores.
+# :::
+#
 # Notebook 02 built a Conditional Neural Process piece by piece and closed with a glimpse of
 # Chapter 4's model, the **Conditional Neural Expert Process** (CNEP, thesis Section 4.2.3),
 # trained with one call. This notebook opens that box:
@@ -643,19 +659,19 @@ print(f"notebook wall time: {time.perf_counter() - notebook_start:.1f} s (profil
 #
 # ## Exercises
 #
-# 1. Take the thesis' Eq. 4.2 literally, $+\alpha_2 \mathcal L_{batch}$. Recompute the entropy
-#    part for the four hand-made gates of Section 3: which gate would training now prefer?
-# 2. Run `cf.gate_trace` for `"CNEP-Uni"` (no batch entropy) and `"CNEP-UnSpec"` (no individual
-#    entropy). Which term prevents the collapse, and which one makes the gate decisive? Compare
-#    the entropy curves with those above.
-# 3. Repeat the CNEP-Rec trace with seeds 1 to 4. How often does it collapse, and does plain
-#    CNEP ever fail to split?
-# 4. Give the bimodal CNEP $K = 4$ experts (`cf.gate_trace("CNEP", ..., n_experts=4)`). How many
-#    experts does the gate end up using (`usage`), and how does the rescaling of the entropy
-#    weights enter?
-# 5. Keep the Figure 4.5 networks (`cf.figure_4_5(..., keep_models=True)`) and read the CNEP
-#    out as a mixture, `model.predict(..., mode="moe")`, from the novel start. How far is the
+# 1. **check** Take the thesis' Eq. 4.2 literally, $+\alpha_2 \mathcal L_{batch}$. Recompute the
+#    entropy part for the four hand-made gates of Section 3: which gate would training now prefer?
+# 2. **check** Run `cf.gate_trace` for `"CNEP-Uni"` (no batch entropy) and `"CNEP-UnSpec"` (no
+#    individual entropy). Which term prevents the collapse, and which one makes the gate decisive?
+#    Compare the entropy curves with those above.
+# 3. **explore** Repeat the CNEP-Rec trace with seeds 1 to 4. How often does it collapse, and does
+#    plain CNEP ever fail to split?
+# 4. **explore** Give the bimodal CNEP $K = 4$ experts (`cf.gate_trace("CNEP", ..., n_experts=4)`).
+#    How many experts does the gate end up using (`usage`), and how does the rescaling of the
+#    entropy weights enter?
+# 5. **explore** Keep the Figure 4.5 networks (`cf.figure_4_5(..., keep_models=True)`) and read the
+#    CNEP out as a mixture, `model.predict(..., mode="moe")`, from the novel start. How far is the
 #    mixture mean from the average, and why?
-# 6. In Figure 4.6, move the conditioning point from the ramps' crossing $(0.5, 0)$ up to
-#    $(0.5, 0.3)$ in small steps and plot the four gate probabilities. Where does the gate
-#    switch experts, and what does CNMP draw along the way?
+# 6. **explore** In Figure 4.6, move the conditioning point from the ramps' crossing $(0.5, 0)$ up
+#    to $(0.5, 0.3)$ in small steps and plot the four gate probabilities. Where does the gate switch
+#    experts, and what does CNMP draw along the way?

@@ -14,6 +14,21 @@
 # %% [markdown]
 # # CNEP against the field: Tables 4.1, 4.2, 4.3 and Figure 4.7
 #
+# :::{admonition} In this notebook
+# :class: tip
+# **Learning objectives**: after it you can
+# * run one fixed via-point protocol on unimodal, bimodal and multimodal sets;
+# * compare CNEP with ProMP, GMM-GMR, a parameter-matched CNMP and Stable MP (Table 4.1) with paired
+#   tests;
+# * ablate CNEP's loss terms and read-out (Table 4.2) and vary its number of experts (Table 4.3);
+# * tell a dry run from a result by its training budget.
+#
+# **Prerequisites**: [01](01_movement_primitives.ipynb), [04a](04a_cnep_from_scratch.ipynb) (CNEP
+# and its loss), [00s](00s_statistics.ipynb) (the Wilcoxon signed-rank test).
+#
+# **Time**: `quick` about 13.5 minutes, measured with two notebooks running at once on 2 cores.
+# :::
+#
 # Notebook 04a built CNEP and watched its gate split two modes. This notebook measures it the
 # way thesis Section 4.4.3 does, against every baseline the thesis names, on one protocol that
 # is fixed in the package (`lfdbook.evaluation.cnep_protocol`, `lfdbook.chapters.cnep_benchmarks`)
@@ -446,17 +461,17 @@ if PROFILE == "full":
 #
 # ## Exercises
 #
-# 1. Give the multimodal set real within-mode variation: copy
+# 1. **explore** Give the multimodal set real within-mode variation: copy
 #    `lfdbook.data.synthetic.multimodal_sinusoids`, which adds only an offset, and scale each
 #    trajectory's amplitude by $1 + 0.1\,\varepsilon$ and shift its phase by $0.05\,\varepsilon'$.
 #    Re-run the classical baselines. Which of them still solve the set exactly, and why?
-# 2. Move the intermediate test point away from where the modes cross (say, to where they are
-#    furthest apart). Which methods' errors change, and what does that say about what the
+# 2. **explore** Move the intermediate test point away from where the modes cross (say, to where
+#    they are furthest apart). Which methods' errors change, and what does that say about what the
 #    protocol measures?
-# 3. CNEP-MoE here is the CNEP read out differently. Train a CNEP whose *loss* uses the mixture
-#    (the NLL of the gate-weighted mixture) and compare: is the mixture loss or the mixture
+# 3. **research** CNEP-MoE here is the CNEP read out differently. Train a CNEP whose *loss* uses the
+#    mixture (the NLL of the gate-weighted mixture) and compare: is the mixture loss or the mixture
 #    read-out what hurts?
-# 4. Table 4.3 with 6 modes: plot each expert's usage (`usage` in the runs) for K = 2, 4, 8.
-#    How are 6 modes shared among 4 experts, and among 8?
-# 5. The CNMP here gets the end point, which tells the modes apart. Remove it (condition on
-#    the intermediate point only) and compare CNMP with CNEP again.
+# 4. **explore** Table 4.3 with 6 modes: plot each expert's usage (`usage` in the runs) for K = 2,
+#    4, 8. How are 6 modes shared among 4 experts, and among 8?
+# 5. **explore** The CNMP here gets the end point, which tells the modes apart. Remove it (condition
+#    on the intermediate point only) and compare CNMP with CNEP again.

@@ -14,6 +14,24 @@
 # %% [markdown]
 # # 4c · CNEP on a simulated Baxter: obstacle avoidance
 #
+# :::{admonition} In this notebook
+# :class: tip
+# **Learning objectives**: after it you can
+# * build a MuJoCo scene around the Baxter model and record scripted demonstrations through inverse
+#   kinematics;
+# * train a CNMP and a CNEP with equal parameter counts in joint space and in task space;
+# * condition on many starts, execute each prediction with a PID via-point controller and let
+#   MuJoCo's collision detection judge it;
+# * report a collision rate with a Wilson interval and compare two models with a paired test
+#   (McNemar).
+#
+# **Prerequisites**: [02](02_cnp_from_scratch.ipynb) (the PID via point),
+# [04a](04a_cnep_from_scratch.ipynb) (CNEP), [00s](00s_statistics.ipynb) (Wilson intervals,
+# McNemar's test). Concepts: forward and inverse kinematics.
+#
+# **Time**: `quick` about 2 minutes, measured with two notebooks running at once on 2 cores.
+# :::
+#
 # Notebooks 04a and 04b showed on toy curves that a CNMP, asked for a trajectory where two
 # modes of the data are equally plausible, answers with something between them, while CNEP's
 # gate commits to one expert and so to one mode. Thesis Section 4.4.5.1 shows why this matters
@@ -568,10 +586,10 @@ print(f"notebook wall time {time.perf_counter() - notebook_start:.1f} s (profile
 #
 # ## Exercises
 #
-# 1. Condition on more than the start: add the demonstrated value at $t = 0.5$ of one side as a
-#    second observation. Does the CNMP then pass that side? Does it still average when the
+# 1. **check** Condition on more than the start: add the demonstrated value at $t = 0.5$ of one side
+#    as a second observation. Does the CNMP then pass that side? Does it still average when the
 #    second observation lies on the box's centre line?
-# 2. Move the two starts further apart or closer together, retrain, and redraw the gate
+# 2. **explore** Move the two starts further apart or closer together, retrain, and redraw the gate
 #    figure. How does the gate's transition from one expert to the other change? The starts
 #    come from the first via point, which `bo.VIA_XYZ` fixed at import time, and the scene and
 #    the demonstrations are cached per process. So set, e.g.,
@@ -579,11 +597,11 @@ print(f"notebook wall time {time.perf_counter() - notebook_start:.1f} s (profile
 #    and then call `bo.scene.cache_clear(); bo.demonstrations.cache_clear()` before re-running
 #    the cells from "Two demonstrations" on (the training cache key includes the via points,
 #    so the networks are retrained).
-# 3. Read CNEP out as a mixture (`model.predict(..., mode="moe")`) instead of the argmax
+# 3. **check** Read CNEP out as a mixture (`model.predict(..., mode="moe")`) instead of the argmax
 #    expert. What happens to the collision rate, and why?
-# 4. Set `bo.PID["decay_steps"]` to 2 and to 80. Where do the executed paths differ from the
-#    predictions, and can the PID step itself cause a collision?
-# 5. Make the box lower than the gripper's path height: set, e.g.,
+# 4. **explore** Set `bo.PID["decay_steps"]` to 2 and to 80. Where do the executed paths differ from
+#    the predictions, and can the PID step itself cause a collision?
+# 5. **explore** Make the box lower than the gripper's path height: set, e.g.,
 #    `bo.BOX_HALF = (0.05, 0.07, 0.05)`, call `bo.scene.cache_clear();
 #    bo.demonstrations.cache_clear()` and re-run from "The scene" on. Which of the two models
 #    now produces collision-free motions, and is the CNMP's answer then a sensible one?

@@ -14,6 +14,21 @@
 # %% [markdown]
 # # 4d · CNEP on a simulated Baxter: pick-and-place with expert switching
 #
+# :::{admonition} In this notebook
+# :class: tip
+# **Learning objectives**: after it you can
+# * set up a pick-and-place task with four scenarios, a top camera and a kinematic grasp in MuJoCo;
+# * turn rendered camera images into a few features (principal components of two crops);
+# * train a CNEP on features, pose and gripper state and read which expert answers which scenario;
+# * run the CNEP as an online controller and measure its success when the scene changes during a
+#   run.
+#
+# **Prerequisites**: [04a](04a_cnep_from_scratch.ipynb) (CNEP) and [04c](04c_baxter_obstacle.ipynb)
+# (the Baxter scene, inverse kinematics). Concepts: principal component analysis, unit quaternions.
+#
+# **Time**: `quick` about 4 minutes, measured with two notebooks running at once on 2 cores.
+# :::
+#
 # The last Baxter experiment of the thesis (Section 4.4.5.2, Figures 4.13-4.16) asks more of
 # CNEP than a trajectory: it has to read a camera. Baxter takes a wine glass from the table and
 # puts it on a dish rack. It can hold the glass at the **rim** and hang it, right side up, on
@@ -833,33 +848,31 @@ print(f"wall time {time.perf_counter() - notebook_start:.1f} s")
 #
 # ## Exercises
 #
-# 1. Show the robot to the camera (`pp.CAMERA_HIDE = ()`, then rebuild the data set: the image
-#    cache is keyed on the hidden groups). Does the expert map change? Do the features still
+# 1. **explore** Show the robot to the camera (`pp.CAMERA_HIDE = ()`, then rebuild the data set: the
+#    image cache is keyed on the hidden groups). Does the expert map change? Do the features still
 #    separate the scenarios while the arm covers the rack?
-# 2. Shrink the features to 4 principal components, or go back to the whole image
+# 2. **explore** Shrink the features to 4 principal components, or go back to the whole image
 #    (`regions=None` in `pp.pick_place_dataset`). Which fails first: telling the scenarios
 #    apart, or grasping the glass at its random position? Print the linear read-out of the
 #    glass position for each.
-# 3. Train seed 0 with `restarts=1` (the first candidate only) and print its expert map and
-#    the votes: which scenarios share an expert, and which scenario is split by phase? Then
-#    train with `feature_gain=1` (the features on the same scale as the pose) and print the
-#    expert map. Which scenarios share an expert, and at which step of their demonstrations
-#    does the gate change its mind? Then try `phase="linear"`: where do the runs fail?
-#    Finally `gamma="none"` (the glass only through the latent) and `gamma_to_encoder=False`
-#    ($\gamma$ for the experts only, the gate
-#    blind to it): print the closing errors and the expert maps of both.
-# 4. Change the scene a third time, after the glass is on its place. What should a controller
-#    do then, and what does this one do?
-# 5. Remove the rate limit (`pp.MAX_STEP_POS = pp.MAX_STEP_ROT = np.inf`). Where in a switching
-#    run does the commanded pose jump, and does the run still succeed?
-# 6. Make the controller robust to its own drift: record extra demonstrations that start from
-#    perturbed states along the stem approach (a scripted demonstrator can start anywhere),
-#    or add noise to the observed pose during training (`pose_noise=(0.03, 0.1)` in
-#    `pp.train_cnep`: standard deviations on the normalised position and quaternion; the
-#    targets stay clean), and compare the closing orientation error of the stem runs, the
-#    success per scenario and the expert maps with the ones printed above. In our development
-#    trials (not re-run here; 20 single runs per seed, the glass positions of this notebook),
-#    noise on the quaternion alone (`pose_noise=(0.0, 0.1)`) gave 12, 18 and 14 successes for
-#    seeds 0, 1 and 2 against 18, 18 and 16 without, and 0.03 gave 12 and 9 for seeds 0 and 2:
-#    it helped the put on Put #2 in some seeds and broke the rim grasp of scenario 0 in
-#    others. Why the rim suffers is open.
+# 3. **explore** Train seed 0 with `restarts=1` (the first candidate only) and print its expert map
+#    and the votes: which scenarios share an expert, and which scenario is split by phase? Then
+#    train with `feature_gain=1` (the features on the same scale as the pose) and print the expert
+#    map. Which scenarios share an expert, and at which step of their demonstrations does the gate
+#    change its mind? Then try `phase="linear"`: where do the runs fail? Finally `gamma="none"` (the
+#    glass only through the latent) and `gamma_to_encoder=False` ($\gamma$ for the experts only, the
+#    gate blind to it): print the closing errors and the expert maps of both.
+# 4. **research** Change the scene a third time, after the glass is on its place. What should a
+#    controller do then, and what does this one do?
+# 5. **explore** Remove the rate limit (`pp.MAX_STEP_POS = pp.MAX_STEP_ROT = np.inf`). Where in a
+#    switching run does the commanded pose jump, and does the run still succeed?
+# 6. **research** Make the controller robust to its own drift: record extra demonstrations that
+#    start from perturbed states along the stem approach (a scripted demonstrator can start
+#    anywhere), or add noise to the observed pose during training (`pose_noise=(0.03, 0.1)` in
+#    `pp.train_cnep`: standard deviations on the normalised position and quaternion; the targets
+#    stay clean), and compare the closing orientation error of the stem runs, the success per
+#    scenario and the expert maps with the ones printed above. In our development trials (not re-run
+#    here; 20 single runs per seed, the glass positions of this notebook), noise on the quaternion
+#    alone (`pose_noise=(0.0, 0.1)`) gave 12, 18 and 14 successes for seeds 0, 1 and 2 against 18,
+#    18 and 16 without, and 0.03 gave 12 and 9 for seeds 0 and 2: it helped the put on Put #2 in
+#    some seeds and broke the rim grasp of scenario 0 in others. Why the rim suffers is open.

@@ -14,6 +14,21 @@
 # %% [markdown]
 # # PEMP: a phase that oscillates
 #
+# :::{admonition} In this notebook
+# :class: tip
+# **Learning objectives**: after it you can
+# * build the positional encoding of Eq. 5.1 by hand and say what each of its columns contributes;
+# * turn a CNMP into a PEMP by swapping its phase input and nothing else;
+# * reproduce Table 5.1 (ProMP, CNMP and PEMP on two periodic sets) with a contextual ProMP that is
+#   really conditioned on the observations;
+# * read training curves (Figure 5.4) and compare PEMPs of several sizes.
+#
+# **Prerequisites**: [01](01_movement_primitives.ipynb) (ProMP) and [02](02_cnp_from_scratch.ipynb)
+# (CNMP). Concepts: sines and cosines of several frequencies, least squares.
+#
+# **Time**: `quick` about 7 minutes, measured with two notebooks running at once on 2 cores.
+# :::
+#
 # A CNMP (notebook 02) receives time as a single number $t \in [0, 1]$ that grows from the start
 # of a movement to its end. That suits a reach; it suits a rhythm badly: to draw five waves, the
 # network has to bend a straight line into ten turns with its ReLUs. Thesis Section 5 replaces
@@ -441,11 +456,15 @@ if PROFILE == "full":
 #
 # ## Exercises
 #
-# 1. Replace the encoding's base 10000 by 100 (`PositionalEncoding(27, scale, base=100)`). Which
-#    columns change, and what happens to the least-squares fits and to PEMP's training curve?
-# 2. Give CNMP the author's learning rate 3e-4 and PEMP 1e-3 (or the other way round) with
-#    `px.train_periodic(..., lr=...)`. How much of the gap is the learning rate?
-# 3. Make the rhythm irregular: draw a different frequency for each half of a trajectory. Which
-#    model degrades first, and why does the ProMP's Gaussian weight prior suffer most?
-# 4. Query a trained PEMP at `t` beyond 1 (extrapolating the rhythm). Why does CNMP fail there
-#    and PEMP not entirely? Which encoding columns are to blame for what remains?
+# 1. **check** Replace the encoding's base 10000 by 100 (`PositionalEncoding(27, scale, base=100)`).
+#    Which columns change, and what happens to the least-squares fits and to PEMP's training curve?
+# 2. **explore** Give CNMP the author's learning rate 3e-4 and PEMP 1e-3 (or the other way round)
+#    with `px.train_periodic(..., lr=...)`. How much of the gap is the learning rate?
+# 3. **explore** Make the rhythm irregular: draw a different frequency for each half of a
+#    trajectory. Which model degrades first, and why does the ProMP's Gaussian weight prior suffer
+#    most?
+# 4. **explore** Query a trained PEMP at `t` beyond 1 (extrapolating the rhythm). Why does CNMP fail
+#    there and PEMP not entirely? Which encoding columns are to blame for what remains?
+#    `predict` accepts only query times in $[0, 1]$: call the model itself, `model(obs_t, obs_y,
+#    obs_mask, query_t)` (the `forward` that `predict` wraps), on tensors shaped as `predict` shapes
+#    them, which does not check the range.

@@ -14,6 +14,22 @@
 # %% [markdown]
 # # Hammering a nail: PEMP in Adroit Hammer
 #
+# :::{admonition} In this notebook
+# :class: tip
+# **Learning objectives**: after it you can
+# * write a scripted expert for Adroit Hammer and measure how often it succeeds;
+# * record demonstrations with the nail height as context and train ProMP, CNMP and PEMP on 26-D
+#   action trajectories;
+# * execute conditioned trajectories open loop in many episodes and measure nail depth, success,
+#   strikes and grasp;
+# * compare the three models with intervals and tests over episodes.
+#
+# **Prerequisites**: [05a](05a_pemp_from_scratch.ipynb) (PEMP, the contextual ProMP) and
+# [00s](00s_statistics.ipynb). Concepts: joint-position control of a simulated hand.
+#
+# **Time**: `quick` about 5.5 minutes, measured with two notebooks running at once on 2 cores.
+# :::
+#
 # Thesis Section 5.3.2 takes PEMP from one-dimensional sinusoids to a 26-joint robot hand. In
 # the `AdroitHandHammer-v1` environment of gymnasium-robotics the hand has to pick a hammer up
 # from a table and drive a nail into a board whose height changes from episode to episode. The
@@ -539,9 +555,9 @@ if PROFILE == "full":
 #
 # ## Exercises
 #
-# 1. Condition the models on more than the first action: add the actions of the first 55
+# 1. **explore** Condition the models on more than the first action: add the actions of the first 55
 #    steps (the grasp) as observations. Which model gains most?
-# 2. Close the fingers over 5 steps instead of one (`adroit.ExpertParams(ramp=5)`), re-record
-#    the demonstrations and retrain. What happens to the expert and to each model?
-# 3. Give PEMP only the strike count as context (drop the nail height). How does the depth
-#    change with the board height?
+# 2. **explore** Close the fingers over 5 steps instead of one (`adroit.ExpertParams(ramp=5)`),
+#    re-record the demonstrations and retrain. What happens to the expert and to each model?
+# 3. **explore** Give PEMP only the strike count as context (drop the nail height). How does the
+#    depth change with the board height?

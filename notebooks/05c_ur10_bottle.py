@@ -14,6 +14,21 @@
 # %% [markdown]
 # # PEMP on a UR10 that opens a bottle
 #
+# :::{admonition} In this notebook
+# :class: tip
+# **Learning objectives**: after it you can
+# * build a UR10 scene in MuJoCo with a three-finger gripper and a cap that turns by friction;
+# * script an expert that twists a cap open and record demonstrations from it;
+# * train CNMP and PEMP with the beta-NLL and compare their held-out error on wrist 3 (Figures 5.8
+#   and 5.9);
+# * execute generated trajectories on the simulated robot and measure how far they turn the cap.
+#
+# **Prerequisites**: [05a](05a_pemp_from_scratch.ipynb) (PEMP) and [02](02_cnp_from_scratch.ipynb)
+# (the Gaussian NLL of a CNP). Concepts: position servos, friction.
+#
+# **Time**: `quick` about 3.5 minutes, measured with two notebooks running at once on 2 cores.
+# :::
+#
 # Thesis Section 5.3.3 takes PEMP to a real robot: a UR10 arm with a three-finger gripper
 # grasps the cap of a thermos and twists it open (Figure 5.7). Only wrist 3, the last joint,
 # turns; the other joints hold still. A scripted controller, whose frequency was drawn between
@@ -427,13 +442,13 @@ if PROFILE == "full":
 #
 # ## Exercises
 #
-# 1. Condition the networks on five evenly spaced points of each held-out demonstration
+# 1. **explore** Condition the networks on five evenly spaced points of each held-out demonstration
 #    (`ux.heldout_predictions(model, data, obs_steps=[0, 99, 199, 299, 399])`) instead of the
 #    start point alone. Which model gains more, and why?
-# 2. Train on $c \in \{3, 4, 6\}$ only and test on $c = 5$. Does PEMP interpolate the frequency
-#    from $g$?
-# 3. Lower `ur10.PAD_FRICTION` (rebuild the model after clearing `ur10.model_xml.cache_clear()`)
-#    until the demonstrations slip. At which friction does the cap stop following wrist 3, and
-#    how does the slip show in the cap-angle curve?
-# 4. Give the five held joints a little sensor noise (e.g. 1e-4 rad) and train with the plain
-#    NLL (`nll_beta=0`). Does PEMP then learn wrist 3? Try an intermediate `nll_beta=0.5` too.
+# 2. **check** Train on $c \in \{3, 4, 6\}$ only and test on $c = 5$. Does PEMP interpolate the
+#    frequency from $g$?
+# 3. **explore** Lower `ur10.PAD_FRICTION` (rebuild the model after clearing
+#    `ur10.model_xml.cache_clear()`) until the demonstrations slip. At which friction does the cap
+#    stop following wrist 3, and how does the slip show in the cap-angle curve?
+# 4. **explore** Give the five held joints a little sensor noise (e.g. 1e-4 rad) and train with the
+#    plain NLL (`nll_beta=0`). Does PEMP then learn wrist 3? Try an intermediate `nll_beta=0.5` too.

@@ -14,31 +14,32 @@
 # %% [markdown]
 # # PEMP on the real UR10's recordings
 #
+# :::{admonition} In this notebook
+# :class: tip
+# **Learning objectives**: after it you can
+# * find the periodic part of a real recording from the data: where the other joints hold
+#   and wrist 3 moves, and how many twists it makes;
+# * draw Figure 5.8 from the real recordings and train CNMP, PEMP and the contextual ProMP on
+#   them with the turn count as context;
+# * measure held-out error over several training seeds and test whether the difference between
+#   PEMP and CNMP is larger than the spread between seeds;
+# * check a simulator's kinematics against a real robot's logs, and replay real and generated
+#   turning phases in simulation.
+#
+# **Prerequisites**: notebooks 05a (PEMP, the contextual ProMP) and 05c (the simulated UR10,
+# the beta-NLL); the Gaussian NLL of a conditional neural process (notebook 02); forward
+# kinematics and unit quaternions.
+#
+# **Time**: `quick` about 2 minutes (134 s), measured on an otherwise idle 2-core machine
+# (`smoke` 13 s; `full` 27 minutes with other jobs sharing the machine).
+# :::
+#
 # Notebook 05c built the bottle-opening task of thesis Section 5.3.3 in simulation. This one
 # works on the thesis author's own recordings: 24 runs of a real UR10 arm with a three-finger
 # gripper that grasps the cap of a thermos and twists it open with wrist 3, 3 to 6 twists per
 # run. They are public under the Apache License 2.0, and the book ships a compact copy
 # (`data/ur10_real/`, with the licence and a note on what was derived from the original CSV
 # files).
-#
-# ```{admonition} In this notebook
-# **Learning objectives**
-# 1. Find the periodic part of a real recording from the data: where the other joints hold
-#    and wrist 3 moves, and how many twists it makes.
-# 2. Draw Figure 5.8 from the real recordings and train CNMP, PEMP and the contextual ProMP on
-#    them with the turn count as context.
-# 3. Measure held-out error over several training seeds and test whether the difference between
-#    PEMP and CNMP is larger than the spread between seeds.
-# 4. Check a simulator's kinematics against a real robot's logs, and replay real and generated
-#    turning phases in simulation.
-#
-# **Prerequisites**: notebooks 05a (PEMP, the contextual ProMP) and 05c (the simulated UR10,
-# the beta-NLL); the Gaussian NLL of a conditional neural process (notebook 02); forward
-# kinematics and unit quaternions.
-#
-# **Time**: the `quick` profile ran in 134 s on this book's 2-core build machine, otherwise
-# idle (smoke: 13 s; `full`: 27 minutes with other jobs sharing the machine).
-# ```
 
 # %% tags=["parameters"]
 PROFILE = "quick"

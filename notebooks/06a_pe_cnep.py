@@ -14,6 +14,20 @@
 # %% [markdown]
 # # Beyond the thesis: PE-CNEP on rhythmic skills with several modes
 #
+# :::{admonition} In this notebook
+# :class: tip
+# **Learning objectives**: after it you can
+# * build a data set that is rhythmic and multimodal at once, with one drifting dimension;
+# * give CNEP's experts PEMP's positional encoding, and feed $t$ and $\mathrm{PE}(t)$ together;
+# * compare five parameter-matched networks on the same held-out trajectories;
+# * say when the linear phase is worth its extra input beside the encoding.
+#
+# **Prerequisites**: [04a](04a_cnep_from_scratch.ipynb) (CNEP) and
+# [05a](05a_pemp_from_scratch.ipynb) (PEMP, the positional encoding).
+#
+# **Time**: `quick` about 3 minutes, measured with two notebooks running at once on 2 cores.
+# :::
+#
 # Chapter 4 gave CNMP a gate and a team of experts (CNEP) so that it stops averaging the modes
 # of a multimodal skill; Chapter 5 gave it an oscillating phase (PEMP) so that it stops
 # drawing every wave of a rhythm point by point. Thesis Section 6.3 closes with two proposals
@@ -547,15 +561,15 @@ if PROFILE == "full":
 #
 # ## Exercises
 #
-# 1. Widen the frequency range to 1.5-3.5 cycles (`bp.study_split(min_cycles=1.5,
+# 1. **explore** Widen the frequency range to 1.5-3.5 cycles (`bp.study_split(min_cycles=1.5,
 #    max_cycles=3.5)`) and retrain two of the models. What happens to the rhythmic
 #    dimension, and why is inferring a frequency from 5 points harder over a wider range?
-# 2. Give the models the author's step-index encoding instead (`PositionalEncoding(16,
+# 2. **explore** Give the models the author's step-index encoding instead (`PositionalEncoding(16,
 #    step_index_scale(200))`). Which of its columns oscillate between 2 and 3 cycles, and
 #    what happens to PEMP and PE-CNEP?
-# 3. Remove the drift (or make it periodic too). Does PE-CNEP-both still differ from
+# 3. **explore** Remove the drift (or make it periodic too). Does PE-CNEP-both still differ from
 #    PE-CNEP? When is the linear phase worth its extra input?
-# 4. Make the modes harder to tell apart from a few points: e.g. let modes 0 and 1 differ
-#    only after the first cycle. Does the gate start to pay off against PEMP?
-# 5. Use 2 or 5 experts for three modes (`bp.make_model(m, n_experts=...)`). Which experts
-#    share a mode, and do the gate accuracy and the MSE change?
+# 4. **research** Make the modes harder to tell apart from a few points: e.g. let modes 0 and 1
+#    differ only after the first cycle. Does the gate start to pay off against PEMP?
+# 5. **explore** Use 2 or 5 experts for three modes (`bp.make_model(m, n_experts=...)`). Which
+#    experts share a mode, and do the gate accuracy and the MSE change?

@@ -14,6 +14,21 @@
 # %% [markdown]
 # # Beyond the thesis: a CNEP as the navigation global planner
 #
+# :::{admonition} In this notebook
+# :class: tip
+# **Learning objectives**: after it you can
+# * build navigation demonstrations whose passing side is a coin flip, independent of the scene;
+# * state what a CNEP's loss predicts before training it;
+# * train a global CNP and a global CNEP on the same data and compare them with the Figure 3.9
+#   protocol and paired tests;
+# * read what a CNEP's gate routes on, and what changes when the planner is told a side.
+#
+# **Prerequisites**: [03b](03b_global_controller.ipynb) (the global controller, the Figure 3.9
+# protocol), [04a](04a_cnep_from_scratch.ipynb) (CNEP), [00s](00s_statistics.ipynb) (paired tests).
+#
+# **Time**: `quick` about 3 minutes, measured with two notebooks running at once on 2 cores.
+# :::
+#
 # Chapter 3's global controller is a CNP conditioned on the scene. Notebook 03b found that
 # some of its plans run straight through a pedestrian, and that part of those failures are
 # **mode averaging**: where demonstrations pass the same kind of scene on different sides, a
@@ -814,17 +829,18 @@ if PROFILE == "full":
 #
 # ## Exercises
 #
-# 1. Replace the CNEP's reconstruction loss by the mixture likelihood
+# 1. **research** Replace the CNEP's reconstruction loss by the mixture likelihood
 #    $-\log \sum_k g_k \mathcal N_k$ (with the gate still on $r$). Do the two experts now take
 #    opposite sides on the same scene, and does the best of them avoid the pedestrians?
-# 2. Make the side depend on the scene: left with probability
+# 2. **explore** Make the side depend on the scene: left with probability
 #    $\sigma(y_{\text{ped}} / 0.3)$ instead of 1/2 (`p_left` is a constant here; write the
 #    scene-dependent version). How fast does the CNP's through rate fall as the side becomes
 #    predictable?
-# 3. Sample plans: draw several observation sets from a CNP's own predictive band and plan
-#    again from each. Are the resulting plans more diverse than the experts of the CNEP?
-# 4. Use the side hint as a policy: always pass on the side away from the pedestrian's offset.
-#    How do the closest distances compare with the demonstrations'?
-# 5. Train the CNEP with `shared_times=False`. Does its gate still route by the hinted side?
-# 6. Give the CNP the CNEP's parameter count (a wider query network) and repeat the main
+# 3. **research** Sample plans: draw several observation sets from a CNP's own predictive band and
+#    plan again from each. Are the resulting plans more diverse than the experts of the CNEP?
+# 4. **check** Use the side hint as a policy: always pass on the side away from the pedestrian's
+#    offset. How do the closest distances compare with the demonstrations'?
+# 5. **check** Train the CNEP with `shared_times=False`. Does its gate still route by the hinted
+#    side?
+# 6. **explore** Give the CNP the CNEP's parameter count (a wider query network) and repeat the main
 #    comparison.

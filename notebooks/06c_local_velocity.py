@@ -14,6 +14,21 @@
 # %% [markdown]
 # # Beyond the thesis: a local controller that sees how people move
 #
+# :::{admonition} In this notebook
+# :class: tip
+# **Learning objectives**: after it you can
+# * add the nearest person's velocity (relative or ground) to the local controller's row;
+# * train velocity-aware local CNPs with several seeds and the position-only recipe;
+# * measure them against the position-only controller on the suites of Figures 3.10-3.12 and the
+#   Table 3.1 tests;
+# * explain why a relative velocity lets a learner copy its own state.
+#
+# **Prerequisites**: [03c](03c_local_controller.ipynb) (the local controller and its suites),
+# [00s](00s_statistics.ipynb). Concepts: relative velocity in a robot-centred frame.
+#
+# **Time**: `quick` about 2.5 minutes, measured with two notebooks running at once on 2 cores.
+# :::
+#
 # The local CNP of notebook 3c (thesis Section 3.2.2) knows where the nearest person is, but not
 # where they are going. The thesis' conclusion (Section 3.4) lists this as a limitation of its
 # system: neither the orientation nor the velocity of the pedestrians enters the model.
@@ -567,11 +582,15 @@ print(f"notebook ran in {time.perf_counter() - notebook_start:.0f} s")
 #
 # ## Exercises
 #
-# 1. Train the velocity-aware CNP on the SCAND-like set (`lc.local_training_set("scand", ...)`
-#    has no velocities; build the rows with `lv.velocity_rows_of` on `scand_like(...)`). Does
+# 1. **explore** Train the velocity-aware CNP on the SCAND-like set (`lc.local_training_set("scand",
+#    ...)` has no velocities; build the rows with `lv.velocity_rows_of` on `scand_like(...)`). Does
 #    the SCAND-like CNP of notebook 3c stop colliding?
-# 2. Replace the velocity by the person's heading only (a unit vector). How much of the effect
-#    is the direction, how much the speed?
-# 3. Feed the robot's own velocity as a separate input to the position-only CNP. Does it
+# 2. **explore** Replace the velocity by the person's heading only (a unit vector). How much of the
+#    effect is the direction, how much the speed?
+# 3. **check** Feed the robot's own velocity as a separate input to the position-only CNP. Does it
 #    reproduce the relative-velocity arm? What does that say about where its gain comes from?
-# 4. Give the velocity-aware CNP the two nearest people (`k_peds=2`) and rerun the crowd suite.
+# 4. **explore** Give the velocity-aware CNP the two nearest people (`k_peds=2`) and rerun the crowd
+#    suite.
+#    Neither `lc.train_local_cnp` nor `lv.train_velocity_cnp` accepts rows with two pedestrian
+#    slots: copy `lv.build_velocity_cnp` and `lv.train_velocity_cnp` with `d_gamma` set to the wider
+#    row's number of columns, and give the controller that row at run time.

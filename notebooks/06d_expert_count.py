@@ -14,6 +14,21 @@
 # %% [markdown]
 # # How many experts? Reading K off a trained CNEP
 #
+# :::{admonition} In this notebook
+# :class: tip
+# **Learning objectives**: after it you can
+# * train a CNEP with more experts than modes and read how its gate uses them;
+# * prune experts by a usage rule and by a validation rule;
+# * compare the recovered number of experts with the number of modes, and the pruned model with an
+#   oracle CNEP;
+# * measure what the batch-entropy term does to the count.
+#
+# **Prerequisites**: [04a](04a_cnep_from_scratch.ipynb) (CNEP and its loss) and
+# [04b](04b_cnep_benchmarks.ipynb) (the via-point protocol, Table 4.3).
+#
+# **Time**: `quick` about 4.5 minutes, measured with two notebooks running at once on 2 cores.
+# :::
+#
 # A CNEP has to be told how many experts to build. The thesis chooses `K` by hand for each
 # data set and, in its discussion (Sections 4.5 and 6.2), leaves a number of experts that
 # adjusts itself as an open question. This notebook tries the simplest answer one could give:
@@ -731,15 +746,15 @@ print(f"notebook ran in {time.perf_counter() - notebook_start:.1f} s")
 #
 # ## Exercises
 #
-# 1. The win share ignores how *confident* a win is. Replace it by each expert's win share
-#    times its mean gate on the trajectories it wins, and re-tune $\tau$. Does rule 1 alone
+# 1. **explore** The win share ignores how *confident* a win is. Replace it by each expert's win
+#    share times its mean gate on the trajectories it wins, and re-tune $\tau$. Does rule 1 alone
 #    then count the 3- and 5-mode sets right?
-# 2. Rule 2 scores each removal on 40 validation tests. Halve and double that number: how
-#    stable is the recovered `K`, and how wide is the range of good tolerances?
-# 3. Prune *during* training: every 1000 iterations apply rule 2 and continue training the
-#    smaller model. Is the final count the same as pruning once at the end?
-# 4. Give the modes unequal sizes (say 64 trajectories of the first mode and 8 of the last).
-#    A fixed win-share threshold must now separate a rare mode from a duplicate expert; which
+# 2. **explore** Rule 2 scores each removal on 40 validation tests. Halve and double that number:
+#    how stable is the recovered `K`, and how wide is the range of good tolerances?
+# 3. **research** Prune *during* training: every 1000 iterations apply rule 2 and continue training
+#    the smaller model. Is the final count the same as pruning once at the end?
+# 4. **research** Give the modes unequal sizes (say 64 trajectories of the first mode and 8 of the
+#    last). A fixed win-share threshold must now separate a rare mode from a duplicate expert; which
 #    rule copes?
-# 5. Sweep the batch-entropy weight between 0 and the thesis' value on the 6-mode set and plot
-#    the usage perplexity, the recovered `K` and the held-out error against it.
+# 5. **explore** Sweep the batch-entropy weight between 0 and the thesis' value on the 6-mode set
+#    and plot the usage perplexity, the recovered `K` and the held-out error against it.

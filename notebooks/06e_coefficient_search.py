@@ -16,18 +16,19 @@
 #
 # :::{admonition} In this notebook
 # :class: tip
-# **You will be able to**
+# **Learning objectives**: after it you can
 # * write CNEP's training loss (Eq. 4.2) and say what each of its three coefficients pulls on;
 # * run a seeded, resumable hyper-parameter search with Optuna's TPE sampler, scored on
 #   validation data only;
 # * spread the search's trainings over a Ray cluster without changing the code;
 # * decide, with a test over training seeds, whether the coefficients found beat the author's.
 #
-# **Before this**: notebooks 04a (the CNEP and its loss) and 04b (the via-point protocol and
+# **Prerequisites**: notebooks 04a (the CNEP and its loss) and 04b (the via-point protocol and
 # Table 4.1). Concepts: validation vs test split,
 # [Welch's t-test](00s_statistics.ipynb#welchs-t-test).
 #
-# **Time**: `quick` 94 s on 2 cores, otherwise idle (16 trials of 800 iterations, one seed);
+# **Time**: `quick` about 1.5 minutes (94 s), measured on an otherwise idle 2-core machine
+# (16 trials of 800 iterations, one seed);
 # `full` 51 minutes here with other jobs on the cores (40 trials of 4,000 iterations, then
 # 3 seeds × 30,000 iterations for both sets of coefficients).
 # :::

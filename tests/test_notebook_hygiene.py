@@ -1,6 +1,7 @@
 """House rules for notebook sources, and the checks that enforce them."""
 
 import json
+import re
 import shutil
 
 import nbformat
@@ -139,3 +140,99 @@ def test_fingerprint_covers_only_the_modules_a_notebook_imports(tmp_path):
     assert harness.fingerprint(pemp_nb, "smoke", root=root) != before[pemp_nb]
     assert harness.fingerprint(pemp_nb, "quick", root=root) != harness.fingerprint(
         pemp_nb, "smoke", root=root)
+
+
+# --- the teaching frame: a box under the title, labelled exercises, the course pages ---------
+
+BOX_OPEN = ":::{admonition} In this notebook"
+EXERCISE_LABELS = ("check", "explore", "research")
+QUICK_TIME = re.compile(r"\*\*Time\*\*: `quick` (about|under) ([\d.]+ minutes?|half a minute)")
+
+
+def _markdown(nb) -> list[str]:
+    return [cell.source for cell in nb.cells if cell.cell_type == "markdown"]
+
+
+def teaching_box_problems(nb) -> list[str]:
+    """What is missing from the box that opens a notebook (an empty list when nothing is)."""
+    cells = _markdown(nb)
+    if not cells:
+        return ["no markdown cell"]
+    lines = cells[0].splitlines()
+    if len(lines) < 3 or not lines[0].startswith("# ") or lines[2] != BOX_OPEN:
+        return [f"the first cell does not open with a title and then {BOX_OPEN!r}"]
+    body = cells[0].split(BOX_OPEN, 1)[1]
+    if "\n:::" not in body:
+        return ["the box is not closed by ':::'"]
+    box = body.split("\n:::", 1)[0]
+    problems = []
+    if "**Learning objectives**" not in box or "**Prerequisites**:" not in box:
+        return ["the box lacks **Learning objectives** or **Prerequisites**:"]
+    objectives = box.split("**Learning objectives**", 1)[1].split("**Prerequisites**", 1)[0]
+    n = sum(1 for line in objectives.splitlines() if line.startswith("* "))
+    if not 3 <= n <= 5:
+        problems.append(f"{n} learning objectives, expected 3 to 5")
+    if not QUICK_TIME.search(box.replace("\n", " ")):
+        problems.append("no measured **Time**: of the `quick` run")
+    return problems
+
+
+def exercise_items(nb) -> list[str]:
+    """The numbered items under a notebook's ``## Exercises`` heading."""
+    cells = [src for src in _markdown(nb) if re.search(r"^## Exercises\s*$", src, re.M)]
+    assert len(cells) == 1, "expected exactly one '## Exercises' heading"
+    section = re.split(r"^## Exercises\s*$", cells[0], maxsplit=1, flags=re.M)[1]
+    section = re.split(r"^#", section, maxsplit=1, flags=re.M)[0]  # up to the next heading
+    return re.findall(r"^\d+\. (.*)$", section, re.M)
+
+
+def unlabelled(items: list[str]) -> list[str]:
+    label = re.compile(r"\*\*(" + "|".join(EXERCISE_LABELS) + r")\*\* ")
+    return [item for item in items if not label.match(item)]
+
+
+@pytest.mark.parametrize("source", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
+def test_notebook_opens_with_a_teaching_box(source):
+    assert teaching_box_problems(harness.read_source(source)) == [], source.name
+
+
+@pytest.mark.parametrize("source", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
+def test_every_exercise_is_labelled(source):
+    items = exercise_items(harness.read_source(source))
+    assert items, f"{source.name}: no numbered exercises"
+    assert unlabelled(items) == [], source.name
+
+
+def test_teaching_checks_catch_a_missing_box_and_an_unlabelled_exercise():
+    nb = nbformat.v4.new_notebook()
+    nb.cells.append(nbformat.v4.new_markdown_cell("# title\n\nNo box here."))
+    assert teaching_box_problems(nb)
+    box = (f"# title\n\n{BOX_OPEN}\n:class: tip\n**Learning objectives**: after it you can\n"
+           "* a;\n* b.\n\n**Prerequisites**: none.\n\n**Time**: `quick` about 2 minutes.\n:::\n")
+    nb.cells[0] = nbformat.v4.new_markdown_cell(box)
+    assert teaching_box_problems(nb) == ["2 learning objectives, expected 3 to 5"]
+    nb.cells[0] = nbformat.v4.new_markdown_cell(box.replace("* b.", "* b;\n* c.")
+                                                .replace("about 2 minutes", "soon"))
+    assert teaching_box_problems(nb) == ["no measured **Time**: of the `quick` run"]
+    nb.cells.append(nbformat.v4.new_markdown_cell(
+        "## Summary\n\n1. not an exercise\n\n## Exercises\n\n1. **check** Compute x.\n"
+        "2. Try y.\n3. **research** Why z?\n"))
+    items = exercise_items(nb)
+    assert len(items) == 3 and unlabelled(items) == ["Try y."]
+
+
+def _toc_files(node) -> list[str]:
+    if isinstance(node, dict):
+        return ([node["file"]] if "file" in node else []) + [
+            f for value in node.values() for f in _toc_files(value)]
+    if isinstance(node, list):
+        return [f for value in node for f in _toc_files(value)]
+    return []
+
+
+def test_toc_lists_the_course_and_statistics_pages():
+    import yaml
+
+    files = _toc_files(yaml.safe_load((REPO_ROOT / "book" / "_toc.yml").read_text()))
+    assert "course" in files and "executed/00s_statistics" in files
+    assert (REPO_ROOT / "book" / "course.md").exists()
