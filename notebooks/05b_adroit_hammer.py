@@ -22,10 +22,12 @@
 #   action trajectories;
 # * execute conditioned trajectories open loop in many episodes and measure nail depth, success,
 #   strikes and grasp;
-# * compare the three models with intervals and tests over episodes.
+# * compare the models' nail depths with one-sided Welch t-tests, over all rollouts and per
+#   training seed.
 #
 # **Prerequisites**: [05a](05a_pemp_from_scratch.ipynb) (PEMP, the contextual ProMP) and
-# [00s](00s_statistics.ipynb). Concepts: joint-position control of a simulated hand.
+# [00s](00s_statistics.ipynb) (Welch's t-test). Concepts: joint-position control of a
+# simulated hand.
 #
 # **Time**: `quick` about 5.5 minutes, measured with two notebooks running at once on 2 cores.
 # :::
