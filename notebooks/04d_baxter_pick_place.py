@@ -596,10 +596,7 @@ print("check: the prediction moves at least half as much as the demonstrations d
 # moved by 1-10 mm where the demonstrations differed by 40): the glass position is a small part
 # of the variation of $SM(t)$ (a few centimetres against half a metre of motion over a run),
 # and through the averaged latent alone the network learned each scenario's path and the gate
-# but not the fine dependence on where the glass stands. What else we tried then, without
-# success (not re-run here): whole-image PCA with 16 or 32 components, conditioning on one
-# observation only in training (`n_max=1`), and equal weights for features and pose
-# (`feature_gain=1`).
+# but not the fine dependence on where the glass stands.
 #
 # What is left after the grasp is carried into the hand: the glass keeps the pose it had in
 # the gripper when the fingers closed, so a glass taken 8 mm or 10 degrees off its
@@ -871,8 +868,5 @@ print(f"wall time {time.perf_counter() - notebook_start:.1f} s")
 #    anywhere), or add noise to the observed pose during training (`pose_noise=(0.03, 0.1)` in
 #    `pp.train_cnep`: standard deviations on the normalised position and quaternion; the targets
 #    stay clean), and compare the closing orientation error of the stem runs, the success per
-#    scenario and the expert maps with the ones printed above. In our development trials (not re-run
-#    here; 20 single runs per seed, the glass positions of this notebook), noise on the quaternion
-#    alone (`pose_noise=(0.0, 0.1)`) gave 12, 18 and 14 successes for seeds 0, 1 and 2 against 18,
-#    18 and 16 without, and 0.03 gave 12 and 9 for seeds 0 and 2: it helped the put on Put #2 in
-#    some seeds and broke the rim grasp of scenario 0 in others. Why the rim suffers is open.
+#    scenario and the expert maps with the ones printed above. The Chapter 4 page's notes give
+#    the numbers of a first try; why noise can break the rim grasp of scenario 0 is open.
