@@ -396,7 +396,7 @@ for c in fig54["convergence"]:
 
 # %%
 if PROFILE != "smoke":
-    # Figure 5.4's claim as the issue states it: PEMP reaches CNMP's final training loss in at
+    # Figure 5.4's claim as the text above states it: PEMP reaches CNMP's final training loss in at
     # most half the iterations, for every seed (measured: 0.31 quick; 0.11-0.23 full)
     fractions = [c["fraction"] for c in fig54["convergence"] if c["pemp_size"] == "thesis"]
     assert all(f is not None and f <= 0.5 for f in fractions), fractions
