@@ -590,17 +590,16 @@ for ctx in f46["contexts"]:
 assert all(np.isfinite(c["cnep_mean"]).all() and np.isfinite(c["cnmp_mean"]).all()
            for c in f46["contexts"])
 if check_effects:
-    # bands from real runs (seed 0, 6000 iterations: the gate splits the trajectories 0.965;
-    # from the unique point both models are within 0.04 of the ramp; at the crossings CNMP is
-    # 0.15 and 0.06 from the average and 0.35 and 0.38 from the nearest trajectory, CNEP's
-    # gate gives 0.74 and 0.98 to one expert, and at the ramps' crossing CNEP is 0.19 from one
-    # ramp and 0.38 from the average; at the waves' crossing it draws their average, 0.08 from
-    # it: see the text. At 4000 iterations the gate split only 0.83; at 8000, CNMP at the
-    # ramps' crossing was 0.20 from the average and 0.33 from the nearest ramp, so this band
-    # holds at 6000 and we use 6000 in full as well.)
+    # bands from the quick runs with SEED = 0, 1, 2 (6000 iterations): the gate splits the four
+    # trajectories 0.97 / 0.71 / 0.71 (seeds 1 and 2 give two trajectories one expert, so three
+    # experts are in use); from the unique point both models are within 0.04 of the ramp; at
+    # the crossings CNMP is nearer the average than either trajectory; CNEP's gate gives
+    # 0.74-0.99 to one expert, and at the ramps' crossing CNEP is 0.12-0.19 from one ramp and
+    # 0.34-0.40 from the average
     unique, *crossings = f46["contexts"]
     assert unique["cnep_to_nearest"] < 0.1 and unique["cnmp_to_nearest"] < 0.1
-    assert f46["train_split"] >= 0.85, f46["train_split"]
+    assert f46["train_split"] >= 0.6, f46["train_split"]
+    assert len(set(np.argmax(f46["train_gates"], axis=1))) >= 3, f46["train_gates"]
     for ctx in crossings:
         assert ctx["cnmp_to_average"] < 0.5 * ctx["cnmp_to_nearest"], ctx["name"]
         assert ctx["cnep_gate"].max() > 0.6, ctx["name"]
@@ -611,18 +610,19 @@ if check_effects:
 # From the point unique to the rising ramp both models draw the ramp. At the crossings they part
 # ways. CNMP draws the average of the two trajectories through the point — for these mirror-image
 # pairs a nearly flat line — because a single Gaussian fitted to "either of two" puts its mean
-# between them. CNEP's gate has learnt one expert per trajectory (the 4 x 4 gate matrix above), and
+# between them. CNEP's gate has split the trajectories between its experts (the 4 x 4 gate matrix
+# above): with `SEED = 0` each trajectory has its own expert (split 0.97), with seeds 1 and 2 two
+# of the four share one (0.71), so how finely the gate splits at this budget depends on the seed;
 # at a crossing it gives most of its probability to one expert. That confidence does not come from
 # evidence — the point fits both candidates equally — but, as the thesis notes, from the
 # individual-entropy term, which trained the gate to be decisive, and from the winner-take-all
 # read-out.
 #
 # Whether the chosen expert then draws *one* trajectory is another matter. At the ramps' crossing
-# it does, roughly: in our run (seed 0, 6000 iterations) it came 0.19 from one ramp and 0.38
-# from their average, and 0.13 and 0.44 in a development run of 8000 iterations (in which CNMP,
-# too, began to lean towards one ramp: 0.20 from the average, 0.33 from the nearer ramp). At
-# the waves' crossing the chosen expert drew a flattened average of the two waves in both (0.08
-# and 0.11 from the average, with gates of 0.98 and 0.93). The reason is the one of Section 1,
+# it does, roughly: with seeds 0, 1 and 2 it came 0.12-0.19 from one ramp and 0.34-0.40 from
+# their average. At the waves' crossing the chosen expert drew a flattened average of the two
+# waves with seed 0 (0.08 from the average, with a gate of 0.98) and with seed 2 (0.08 again),
+# while with seed 1 it followed one wave (0.06 from it). The reason is the one of Section 1,
 # one level down: a context exactly at a crossing looks the same whichever trajectory it was
 # drawn from, so the gate sends it to the same expert both times, and that expert is trained on
 # both continuations of it — for which its single Gaussian's best answer is, again, their
