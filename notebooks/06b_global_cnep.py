@@ -682,8 +682,11 @@ print("check: trained on start and goal only, the CNEP is no better than the CNP
       f"rates not significantly different, or within 0.05): {ep_same}")
 if PROFILE != "smoke":
     # what held in every recorded quick run (results/robustness.json): the CNP averages the
-    # modes, and the CNEP keeps a significantly larger closest distance to the pedestrians
-    assert cnp_rate >= 0.5 * line_rate and cnep_farther, (cnp_rate, line_rate, p_closest)
+    # modes, and so, at this budget, does the two-expert CNEP (its gains over the CNP come and
+    # go with the seed: SEED = 0 / 1 / 2 gave McNemar p = 0.0003 / 0.48 / 0.76 on the through
+    # rate and Wilcoxon p = 1e-16 / 0.003 / 0.07 on the closest distance)
+    assert cnp_rate >= 0.5 * line_rate and cnep_rate >= 0.5 * line_rate, (cnp_rate, cnep_rate,
+                                                                           line_rate)
 if PROFILE == "full":
     # the verdict of record: the four-expert CNEP helped (every seed, against both the CNP and
     # the control with its own sampler)
@@ -700,6 +703,11 @@ if PROFILE == "full":
 # (scenes whose key pedestrian stands off the line). The start-and-goal recipe isolates the
 # second force of the argument: with every training context side-blind the gate has nothing
 # to route by, and the CNEP plans like the CNP.
+#
+# Under `quick` (one seed, fewer iterations) the two-expert CNEP's gains depend on the seed:
+# with `SEED = 0` it went through pedestrians significantly less often than the CNP, with 1 and
+# 2 it did not, and its larger closest distance was significant for seeds 0 and 1 only. What
+# every seed showed is the averaging itself, in both planners; the notebook asserts that.
 #
 # In the full profile the main check, for the two-expert CNEP, did not hold: against the
 # thesis-recipe CNP it went through pedestrians significantly less often in two of three
