@@ -192,7 +192,9 @@ for label, res in (("found better: ", fb), ("author better:", ab)):
 # per-seed means (three numbers a side under `full`, so it is weak); the Wilcoxon test pairs the
 # 50 tests, each averaged over seeds; "tests won" is the share of tests where that side's error
 # is lower. With one seed (`quick`) there is no Welch test, and the verdict below rests on the
-# Wilcoxon test alone; with three (`full`) it needs both.
+# Wilcoxon test alone; with three (`full`) it needs both. When no trial beats the author's point
+# on the validation tests, the search's best *is* that point (trial 0): the two rows are then the
+# same runs, and both directions report no difference (p = 1).
 
 # %%
 def significant(res) -> bool:

@@ -72,3 +72,16 @@ def test_history_and_bad_input(tmp_path):
         cx.search_job([1.0, 2.0], 5)
     with pytest.raises(ValueError, match="batch"):
         cx.search_job([1.0, -2.0, 1.0], 5)
+
+
+def test_the_author_point_found_again_compares_as_no_difference():
+    """A search whose best trial is the author's point compares the same runs twice."""
+    runs = {"author": [{"mad": [0.1, 0.2, 0.3]}], "found": [{"mad": [0.1, 0.2, 0.3]}]}
+    cmp = cx.compare_coefficients(runs)
+    for side in ("found_better", "author_better"):
+        assert cmp[side]["wilcoxon_p"] == 1.0 and cmp[side]["identical"]
+        assert cmp[side]["welch_p"] is None and cmp[side]["ratio"] == 1.0
+    three = {k: [{"mad": [0.1, 0.2, 0.3 + s]} for s in (0.0, 0.1, 0.2)] for k in runs}
+    assert cx.compare_coefficients(three)["found_better"]["welch_p"] == 1.0
+    other = {"author": runs["author"], "found": [{"mad": [0.05, 0.1, 0.2]}]}
+    assert 0.0 <= cx.compare_coefficients(other)["found_better"]["wilcoxon_p"] < 1.0

@@ -818,9 +818,20 @@ def coefficient_jobs(found, n_iters: int, seeds) -> dict[str, list[dict]]:
 
 def compare_coefficients(runs: dict[str, list[dict]]) -> dict:
     """Test-set MAD of the author's against the found coefficients (per-seed means and
-    :func:`lfdbook.evaluation.stats.compare_methods` both ways)."""
+    :func:`lfdbook.evaluation.stats.compare_methods` both ways).
+
+    When the search's best point is the author's own (trial 0), the two sides are the same
+    runs: both directions then report no difference (p = 1, ``identical`` True) instead of the
+    NaN that the tests give for all-zero differences."""
     author, found = runs["author"], runs["found"]
     mad = {k: [float(np.mean(r["mad"])) for r in v] for k, v in runs.items()}
+    if len(author) == len(found) and all(np.array_equal(f["mad"], a["mad"])
+                                         for f, a in zip(found, author, strict=True)):
+        m = float(np.mean(mad["author"]))
+        same = {"mean_a": m, "mean_b": m, "ratio": 1.0,
+                "welch_p": None if len(author) == 1 else 1.0, "wilcoxon_p": 1.0,
+                "tests_won": 0.0, "identical": True}
+        return {"mad": mad, "found_better": dict(same), "author_better": dict(same)}
     return {"mad": mad, "found_better": compare_methods([np.asarray(r["mad"]) for r in found],
                                                         [np.asarray(r["mad"]) for r in author]),
             "author_better": compare_methods([np.asarray(r["mad"]) for r in author],
