@@ -258,11 +258,22 @@ def execute_notebook(
     os.environ[results.NOTEBOOK_ENV] = source.name
     start = time.perf_counter()
     try:
-        papermill.execute_notebook(
-            str(converted), str(output), parameters=params, kernel_name="python3",
-            cwd=str(source.parent), progress_bar=False, log_output=False,
-            execution_timeout=timeout_s,
-        )
+        for attempt in range(2):
+            try:
+                papermill.execute_notebook(
+                    str(converted), str(output), parameters=params, kernel_name="python3",
+                    cwd=str(source.parent), progress_bar=False, log_output=False,
+                    execution_timeout=timeout_s,
+                )
+                break
+            except RuntimeError as exc:
+                # two kernels started at the same moment can pick the same port; the kernel
+                # then dies before it runs any cell, and a second start succeeds
+                if attempt or "Kernel died before replying" not in str(exc):
+                    raise
+                print(f"[lfdbook] {source.name}: the kernel did not start ({exc}); starting "
+                      "it again", flush=True)
+                start = time.perf_counter()
     except papermill.PapermillExecutionError as exc:
         first_line = (exc.source or "").strip().splitlines()[:1]
         raise NotebookExecutionError(
@@ -384,8 +395,9 @@ def _run_one(job: tuple) -> SeedRun:
                                seed=None if seed == BOOK_SEED else seed,
                                force=not (from_book and seed == BOOK_SEED))
         wall = rec.wall_s if rec.executed else _wall_time(rec.output)
-    except (NotebookExecutionError, NotebookCheckError) as exc:
-        error = str(exc).split("\n  executed copy")[0]
+    except Exception as exc:  # noqa: BLE001 - a run that cannot execute is recorded, not raised
+        error = (str(exc) if isinstance(exc, NotebookExecutionError | NotebookCheckError)
+                 else f"{type(exc).__name__}: {exc}").split("\n  executed copy")[0]
         wall = 0.0
     state = "passed" if error is None else "FAILED"
     print(f"[lfdbook] seed {seed}  {state:6s} {wall:6.1f} s  {source.name}", flush=True)
