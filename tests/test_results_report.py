@@ -311,4 +311,5 @@ def test_a_new_result_carries_provenance_and_old_files_still_load(tmp_path):
     path.write_text(json.dumps(data))
     assert ExperimentResult.load(path).provenance is None
     for committed in sorted(RESULTS_DIR.glob("*.json")):
-        ExperimentResult.load(committed)
+        if committed.name != "robustness.json":  # the seed-robustness record (test_robustness)
+            ExperimentResult.load(committed)
